@@ -1,0 +1,34 @@
+# The one configuration every stage reads. `robo compose` (and `dvc exp run`) turn it into
+# params.yaml. Group choices are overridable: `robo train policy=act train.steps=200`.
+defaults:
+  - paths: default
+  - env: obstacle
+  - robot: sim
+  - teleop: scripted
+  - policy: diffusion
+  - tracking: local
+  - calibrate: default
+  - record: default
+  - validate: default
+  - annotate: default
+  - stats: default
+  - train: default
+  - eval: default
+  - deploy: default
+  # The comparison pipeline trains every policy from one params.yaml: presets under policies.*
+  - policy@policies.bc: bc
+  - policy@policies.act: act
+  - policy@policies.diffusion: diffusion
+  - policy@policies.flow: flow
+  - _self_
+
+# Hydra's own settings; never part of params.yaml. Sweep folders are named by `robo`
+# itself, so the config holds no time resolver.
+hydra:
+  run:
+    dir: .robo/hydra/run
+  sweep:
+    dir: .robo/hydra/sweep
+  output_subdir: null
+  job:
+    chdir: false

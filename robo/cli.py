@@ -1,0 +1,156 @@
+"""The `robo` command: one Typer command per stage plus `robo compose`.
+
+    robo train policy=act train.steps=200        compose conf/ with overrides, run the stage
+    robo train --cfg policy=act                  print the resolved config and exit
+    robo train --params params.yaml              read an already-composed file (how DVC calls it)
+    robo train -m train.seed=0,1,2 policy=act,diffusion   one process per job (Hydra sweep)
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+from robo.console import console, error, set_quiet, summary
+from robo.errors import RoboError
+from stages import STAGES
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+    help="robo: declarative robot-learning stages over one Hydra config (conf/), a DVC DAG and MLflow.",
+)
+
+OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. policy=act train.steps=200", show_default=False)
+
+
+def _fail(exc: BaseException) -> None:
+    if isinstance(exc, RoboError):
+        error(str(exc))
+        raise typer.Exit(exc.exit_code)
+    if isinstance(exc, KeyboardInterrupt):
+        error("interrupted")
+        raise typer.Exit(130)
+    if os.environ.get("ROBO_DEBUG"):
+        raise exc
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    error(f"internal error: {type(exc).__name__}: {first} (set ROBO_DEBUG=1 for the traceback)")
+    raise typer.Exit(1)
+
+
+def load_config(overrides: list[str], params: Optional[Path]) -> Any:
+    """Compose (or read --params), then validate against the schemas."""
+    from robo.config.compose import compose, load_params
+    from robo.config.validate import validate
+
+    cfg = load_params(params, overrides) if params is not None else compose(overrides)
+    return validate(cfg)
+
+
+def _stage_command(name: str):
+    try:
+        stage = importlib.import_module(f"stages.{name}").stage
+    except ModuleNotFoundError as exc:
+        if exc.name != f"stages.{name}":
+            raise
+        from robo.stage import Stage, not_yet
+
+        stage = Stage(name, f"(stages/{name}.py is missing)")
+        stage.run(not_yet(name, f"stages/{name}.py is missing"))
+
+    def command(
+        overrides: Optional[list[str]] = OVERRIDES,
+        cfg: bool = typer.Option(False, "--cfg", help="Print the resolved config as YAML and exit."),
+        params: Optional[Path] = typer.Option(
+            None, "--params", help="Read this already-composed parameter file instead of composing conf/."
+        ),
+        multirun: bool = typer.Option(
+            False, "-m", "--multirun", help="Sweep: a,b,c values and ranges; each job runs as its own process."
+        ),
+        quiet: bool = typer.Option(False, "-q", "--quiet", help="Only errors."),
+    ) -> None:
+        from omegaconf import OmegaConf
+
+        from robo.project import find_root
+
+        set_quiet(quiet)
+        overrides = list(overrides or [])
+        try:
+            if params is not None:
+                params = params.resolve()
+            root = find_root()
+            if multirun:
+                from robo.config.sweep import multirun as sweep
+
+                raise typer.Exit(sweep(name, overrides, root, quiet=quiet, params=params))
+            config = load_config(overrides, params)
+            if cfg:
+                sys.stdout.write(OmegaConf.to_yaml(config))
+                return
+            os.chdir(root)
+            figures = stage.execute(config, root)
+        except (typer.Exit, typer.Abort):
+            raise
+        except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+            _fail(exc)
+        summary(f"robo {name}", figures)
+
+    command.__doc__ = stage.help
+    app.command(name, help=stage.help, short_help=stage.help)(command)
+
+
+for _name in STAGES:
+    _stage_command(_name)
+
+
+@app.command("compose")
+def compose_command(
+    overrides: Optional[list[str]] = OVERRIDES,
+    check: bool = typer.Option(False, "--check", help="Exit non-zero when params.yaml differs from conf/."),
+    output: Path = typer.Option(Path("params.yaml"), "--output", "-o", help="File to write, relative to the project."),
+) -> None:
+    """Write params.yaml from conf/ exactly as `dvc exp run` composes it."""
+    import tempfile
+
+    from robo.config.compose import write_params
+    from robo.config.validate import validate
+    from robo.project import find_root
+
+    try:
+        root = find_root()
+        target = output if output.is_absolute() else root / output
+        with tempfile.TemporaryDirectory() as tmp:
+            fresh = Path(tmp) / "params.yaml"
+            write_params(fresh, list(overrides or []), root)
+            from omegaconf import OmegaConf
+
+            validate(OmegaConf.load(fresh))
+            text = fresh.read_text()
+        if check:
+            if not target.is_file():
+                raise RoboError(f"{target} does not exist: run `robo compose` and commit it")
+            if target.read_text() != text:
+                raise RoboError(f"{target} is stale against conf/: run `robo compose` and commit it")
+            console.print(f"{target.name} is up to date with conf/")
+            return
+        target.write_text(text)
+        console.print(f"wrote {target}")
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001
+        _fail(exc)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Composition (Hydra), validation (dataclass schemas) and the parameter file."""

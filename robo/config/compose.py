@@ -1,0 +1,153 @@
+"""Compose conf/ with Hydra exactly as DVC's Hydra integration does, and read params files."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import yaml
+
+from omegaconf import DictConfig, OmegaConf
+
+from robo.config.schema import node_schema
+from robo.errors import ConfigError
+from robo.project import CONFIG_NAME, conf_dir, find_root
+from robo.registry import suggest
+
+PARAMS_FILE = "params.yaml"
+
+
+def _hydra_error(exc: Exception, overrides: list[str]) -> ConfigError:
+    """Turn Hydra's multi-line composition errors into one line naming the key or choice."""
+    from hydra.errors import MissingConfigException
+
+    if isinstance(exc, MissingConfigException):
+        missing = exc.missing_cfg_file or ""
+        group, _, choice = missing.partition("/")
+        options = sorted(exc.options or [])
+        if group and options:
+            hint = suggest(choice, options)
+            valid = ", ".join(options)
+            near = f"{hint.strip()[:-1]}; " if "did you mean" in hint else "("
+            return ConfigError(f"unknown choice {group}={choice} {near}valid: {valid})")
+    text = str(exc)
+    cause = str(exc.__cause__ or "")
+    m = re.search(r"Could not override '([^']+)'", text) or re.search(
+        r"Could not append to config\. An item is already at '([^']+)'", text
+    )
+    if m and "not in struct" in (cause + text):
+        return ConfigError(f"unknown key {m.group(1)}{suggest_key(m.group(1))}")
+    m = re.search(r"Could not load '([^']+)'", text)
+    if m:
+        return ConfigError(f"cannot load config '{m.group(1)}' under conf/: {text.splitlines()[0]}")
+    first = " ".join(line.strip() for line in (text + " " + cause).splitlines() if line.strip())
+    return ConfigError(f"invalid overrides {' '.join(overrides)}: {first}")
+
+
+def suggest_key(full_key: str) -> str:
+    """' (did you mean 'train.batch_size'?)' from the schema of the node the key falls in."""
+    import dataclasses
+
+    parts = full_key.split(".")
+    schema = node_schema(parts[0])
+    if schema is None:
+        from robo.config.schema import NODES
+
+        return suggest(parts[0], list(NODES))
+    fields: set[str] = set()
+    tables = list(schema.values()) if isinstance(schema, dict) else [schema]
+    for dc in tables:
+        for depth, part in enumerate(parts[1:-1], start=1):
+            f = {x.name: x for x in dataclasses.fields(dc)}.get(part)
+            dc = f.type if f is not None and dataclasses.is_dataclass(f.type) else None
+            if dc is None:
+                break
+        if dc is not None and dataclasses.is_dataclass(dc):
+            fields |= {x.name for x in dataclasses.fields(dc)}
+    if not fields:
+        return ""
+    prefix = ".".join(parts[:-1])
+    hint = suggest(parts[-1], sorted(fields))
+    if "did you mean" in hint:
+        name = hint.split("'")[1]
+        return f" (did you mean {prefix}.{name}?)"
+    return f" (valid keys under {prefix}: {', '.join(sorted(fields))})"
+
+
+def compose(overrides: list[str] | None = None, root: Path | None = None) -> DictConfig:
+    """Compose conf/config.yaml with Hydra overrides and resolve interpolations (not validated)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    overrides = list(overrides or [])
+    try:
+        with initialize_config_dir(str(conf_dir(root)), version_base=None):
+            cfg = hydra_compose(config_name=CONFIG_NAME, overrides=overrides)
+        OmegaConf.resolve(cfg)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise _hydra_error(exc, overrides) from None
+    return cfg
+
+
+def write_params(output: Path, overrides: list[str] | None = None, root: Path | None = None) -> None:
+    """Write the composed config the way `dvc exp run` does, with DVC's own function."""
+    from dvc.utils.hydra import compose_and_dump
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    root = root or find_root()
+    overrides = list(overrides or [])
+    try:
+        compose_and_dump(output, str(conf_dir(root)), None, CONFIG_NAME, str(root), overrides)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise _hydra_error(exc, overrides) from None
+
+
+def render_params(overrides: list[str] | None = None, root: Path | None = None) -> str:
+    """The text `robo compose` would write, without touching params.yaml."""
+    return OmegaConf.to_yaml(compose(overrides, root))
+
+
+def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
+    """Read an already-composed parameter file (how DVC calls stages) and apply dotted overrides.
+
+    A group override such as `policy=bc` selects the preset composed under `policies.bc`,
+    which is how the comparison pipeline trains each policy from one params.yaml.
+    """
+    from robo.config.schema import PRESET_NODES
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"parameter file {path} not found: run `robo compose` to write it")
+    try:
+        cfg = OmegaConf.load(path)
+    except Exception as exc:  # yaml errors carry multi-line context
+        raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(cfg, DictConfig):
+        raise ConfigError(f"{path}: expected a mapping of config nodes at the top level")
+    for item in overrides or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(f"override '{item}' is not key=value")
+        plural = {v: k for k, v in PRESET_NODES.items()}.get(key)
+        if plural is not None and "." not in key:
+            presets = cfg.get(plural) or {}
+            if value not in presets:
+                raise ConfigError(
+                    f"{path}: no preset {plural}.{value} for override {item}{suggest(value, list(presets))}"
+                )
+            cfg[key] = presets[value]
+            continue
+        node = cfg
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if part not in node:
+                raise ConfigError(f"unknown key {key} in {path}{suggest_key(key)}")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ConfigError(f"unknown key {key} in {path}{suggest_key(key)}")
+        node[parts[-1]] = yaml.safe_load(value) if value != "" else ""
+    OmegaConf.resolve(cfg)
+    return cfg

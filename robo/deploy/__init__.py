@@ -1,0 +1,1 @@
+"""Asynchronous policy serving (a later issue)."""

@@ -1,0 +1,1 @@
+"""Policy evaluation in the simulated tasks."""

@@ -1,0 +1,68 @@
+"""What a stage is: a name, a one-line help, the config nodes it reads, and run(cfg).
+
+The CLI builds each `robo <stage>` command from this; the stage module stays thin.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from omegaconf import DictConfig, OmegaConf
+
+# Nodes every stage may read without declaring them: they never change what a stage computes
+# in a way DVC must track (paths are deps/outs in dvc.yaml; tracking only says where to log).
+ALWAYS = ("paths", "tracking")
+
+
+@dataclass
+class Stage:
+    name: str
+    help: str
+    params: list[str] = field(default_factory=list)
+    fn: Callable[[DictConfig], Any] | None = None
+
+    def run(self, fn: Callable[[DictConfig], Any]) -> Callable[[DictConfig], Any]:
+        """Decorator: register the function that does the stage's work."""
+        self.fn = fn
+        return fn
+
+    def view(self, cfg: DictConfig) -> DictConfig:
+        """The config the stage may read: its declared nodes plus paths and tracking.
+
+        Reading any other node raises, so a stage cannot silently depend on a parameter that
+        DVC does not know it uses.
+        """
+        keys = [k for k in (*ALWAYS, *self.params) if k in cfg]
+        view = OmegaConf.masked_copy(cfg, keys)
+        OmegaConf.set_readonly(view, True)
+        OmegaConf.set_struct(view, True)
+        return view
+
+    def execute(self, cfg: DictConfig, root: Path) -> dict[str, Any]:
+        """Run the stage inside one MLflow run; return its summary figures."""
+        from robo import tracking
+
+        if self.fn is None:
+            raise RuntimeError(f"stage {self.name} has no run function")
+        view = self.view(cfg)
+        start = time.perf_counter()
+        with tracking.stage_run(self.name, cfg, list(self.params), root):
+            figures = self.fn(view) or {}
+            figures = dict(figures)
+            figures.setdefault("wall_s", round(time.perf_counter() - start, 3))
+            tracking.log_metrics(figures)
+        return figures
+
+
+def not_yet(stage: str, issue: str) -> Callable[[DictConfig], Any]:
+    """run() of a stage whose issue has not landed: says so and fails."""
+
+    def run(cfg: DictConfig) -> Any:
+        from robo.errors import RoboError
+
+        raise RoboError(f"`robo {stage}` is not implemented yet ({issue})")
+
+    return run

@@ -1,0 +1,185 @@
+"""MLflow tracking for stage runs: one run per stage, tagged for provenance.
+
+Default store: a SQLite file at <project>/.robo/mlflow.db with artifacts in
+<project>/.robo/mlartifacts, so it works with no server. `tracking.uri` points at a server;
+`tracking.enabled=false` turns tracking off. The log_* functions are no-ops without an active run,
+so library code can call them unconditionally.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import subprocess
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+from omegaconf import DictConfig, OmegaConf
+
+STORE_DIR = ".robo"
+_run: Any = None  # the active mlflow.ActiveRun
+
+
+def store_uri(root: Path) -> str:
+    return f"sqlite:///{(root / STORE_DIR / 'mlflow.db').resolve()}"
+
+
+def artifact_root(root: Path) -> str:
+    return (root / STORE_DIR / "mlartifacts").resolve().as_uri()
+
+
+def params_hash(cfg: DictConfig) -> str:
+    text = OmegaConf.to_yaml(cfg, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def git_commit(root: Path) -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    commit = out.stdout.strip() if out.returncode == 0 else "unknown"
+    dirty = subprocess.run(["git", "status", "--porcelain", "-uno"], cwd=root, capture_output=True,
+                           text=True, timeout=10).stdout.strip() if commit != "unknown" else ""
+    return commit + ("-dirty" if dirty else "")
+
+
+def _proc_stat(pid: int) -> tuple[int, str, str] | None:
+    """(parent pid, start time, command line) of a process from /proc, or None."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return None
+    fields = stat.rsplit(")", 1)[1].split()
+    return int(fields[1]), fields[19], cmd
+
+
+def run_group() -> str | None:
+    """An id shared by every stage run of one `dvc repro`/`dvc exp run` or one `robo -m` sweep.
+
+    ROBO_GROUP wins (set by `robo -m` for its jobs). Under DVC the id is the pid and start
+    time of the ancestor dvc process, which all stages of one invocation share.
+    """
+    if os.environ.get("ROBO_GROUP"):
+        return os.environ["ROBO_GROUP"]
+    if "DVC_STAGE" not in os.environ:
+        return None
+    pid = os.getppid()
+    for _ in range(16):
+        info = _proc_stat(pid)
+        if info is None or pid <= 1:
+            break
+        ppid, start, cmd = info
+        words = cmd.split()
+        if any(Path(w).name == "dvc" or w.endswith("/dvc") for w in words[:2]) or " -m dvc " in f" {cmd} ":
+            return f"dvc-{pid}-{start}"
+        pid = ppid
+    return None
+
+
+def flatten(cfg: Mapping[str, Any] | DictConfig, prefix: str = "") -> dict[str, Any]:
+    data = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
+
+
+@contextlib.contextmanager
+def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Iterator[Any]:
+    """Open one MLflow run for a stage; mark it FAILED when the body raises."""
+    global _run
+    tcfg = cfg.tracking
+    if not tcfg.enabled:
+        yield None
+        return
+    import logging
+
+    logging.getLogger("alembic").setLevel(logging.WARNING)
+    import mlflow
+
+    uri = tcfg.uri or store_uri(root)
+    if tcfg.uri is None:
+        (root / STORE_DIR).mkdir(parents=True, exist_ok=True)
+    mlflow.set_tracking_uri(uri)
+    if mlflow.get_experiment_by_name(tcfg.experiment) is None:
+        mlflow.create_experiment(
+            tcfg.experiment, artifact_location=artifact_root(root) if tcfg.uri is None else None
+        )
+    mlflow.set_experiment(tcfg.experiment)
+    used = OmegaConf.masked_copy(cfg, [k for k in params if k in cfg])
+    tags = {
+        "robo.stage": stage,
+        "robo.git_commit": git_commit(root),
+        "robo.params_hash": params_hash(used),
+    }
+    for env, tag in (("DVC_STAGE", "robo.dvc_stage"), ("DVC_EXP_NAME", "robo.dvc_exp")):
+        if os.environ.get(env):
+            tags[tag] = os.environ[env]
+    group = run_group()
+    if group:
+        tags["robo.group"] = group
+    name = os.environ.get("DVC_STAGE") or stage
+    with mlflow.start_run(run_name=name, tags=tags) as run:
+        _run = run
+        try:  # leaving the block with an exception marks the run FAILED
+            log_params(flatten(used))
+            yield run
+        finally:
+            _run = None
+
+
+def active() -> bool:
+    return _run is not None
+
+
+def log_params(params: Mapping[str, Any]) -> None:
+    if _run is None:
+        return
+    import mlflow
+
+    items = [(k, "null" if v is None else str(v)[:6000]) for k, v in params.items()]
+    for i in range(0, len(items), 100):  # the store takes batches of at most 100 params
+        mlflow.log_params(dict(items[i : i + 100]))
+
+
+def log_metrics(metrics: Mapping[str, Any], step: int | None = None) -> None:
+    if _run is None:
+        return
+    import mlflow
+
+    numeric = {k: float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    if numeric:
+        mlflow.log_metrics(numeric, step=step)
+
+
+def set_tags(tags: Mapping[str, Any]) -> None:
+    if _run is None:
+        return
+    import mlflow
+
+    mlflow.set_tags({k: str(v) for k, v in tags.items()})
+
+
+def log_artifact(path: str | Path, artifact_path: str | None = None) -> None:
+    if _run is None:
+        return
+    import mlflow
+
+    mlflow.log_artifact(str(path), artifact_path=artifact_path)
+
+
+def log_artifacts(directory: str | Path, artifact_path: str | None = None) -> None:
+    if _run is None:
+        return
+    import mlflow
+
+    mlflow.log_artifacts(str(directory), artifact_path=artifact_path)

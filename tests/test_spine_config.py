@@ -1,0 +1,127 @@
+"""The config spine: composition, overrides, --cfg, --params, schema errors, robo compose."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+from conftest import robo
+from robo.config.compose import compose, load_params
+from robo.config.validate import validate
+from robo.errors import ConfigError
+from robo.stage import Stage
+from stages import STAGES
+
+
+def test_help_lists_every_stage(project: Path) -> None:
+    out = robo("--help", cwd=project)
+    assert out.returncode == 0
+    for name in ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "deploy"]:
+        assert f"\n  {name} " in out.stdout, name
+    assert STAGES == ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "deploy"]
+
+
+def test_cfg_prints_resolved_yaml_with_choice(project: Path) -> None:
+    out = robo("train", "--cfg", "policy=act", "train.steps=7", cwd=project)
+    assert out.returncode == 0, out.stderr
+    cfg = yaml.safe_load(out.stdout)
+    assert cfg["policy"]["name"] == "act"
+    assert cfg["train"]["steps"] == 7
+    assert cfg["paths"]["checkpoint"].endswith("/act")  # interpolation resolved
+
+
+def test_unknown_choice_lists_valid_ones(project: Path) -> None:
+    out = robo("train", "--cfg", "policy=difusion", cwd=project)
+    assert out.returncode != 0
+    line = out.stderr.strip()
+    assert len(line.splitlines()) == 1
+    assert "policy=difusion" in line and "diffusion" in line and "bc" in line and "flow" in line
+
+
+def test_misspelt_key_names_the_right_one(project: Path) -> None:
+    out = robo("train", "--cfg", "train.bach_size=8", cwd=project)
+    assert out.returncode != 0
+    assert "train.batch_size" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_wrong_type_names_key(project: Path) -> None:
+    out = robo("train", "--cfg", "train.steps=many", cwd=project)
+    assert out.returncode != 0
+    assert "train.steps" in out.stderr
+
+
+def test_misspelt_key_in_a_yaml_file_fails_before_work(project: Path) -> None:
+    path = project / "conf" / "train" / "default.yaml"
+    path.write_text(path.read_text() + "bach_size: 3\n")
+    with pytest.raises(ConfigError, match=r"train\.bach_size.*train\.batch_size"):
+        validate(compose([], root=project))
+    out = robo("train", "--cfg", cwd=project)
+    assert out.returncode != 0 and "train.batch_size" in out.stderr
+
+
+def test_unknown_top_level_node(project: Path) -> None:
+    with pytest.raises(ConfigError, match="trian"):
+        validate(compose(["+trian={steps: 3}"], root=project))
+
+
+def test_params_file_is_read_instead_of_composing(project: Path, tmp_path: Path) -> None:
+    data = yaml.safe_load((project / "params.yaml").read_text())
+    data["train"]["steps"] = 123
+    params = tmp_path / "p.yaml"
+    params.write_text(yaml.safe_dump(data))
+    out = robo("train", "--params", str(params), "--cfg", cwd=project)
+    assert out.returncode == 0, out.stderr
+    assert yaml.safe_load(out.stdout)["train"]["steps"] == 123
+    # a group override under --params picks the preset composed under policies.*
+    out = robo("train", "--params", str(params), "--cfg", "policy=bc", "train.batch_size=4", cwd=project)
+    cfg = yaml.safe_load(out.stdout)
+    assert cfg["policy"]["name"] == "bc" and cfg["train"]["batch_size"] == 4
+    bad = robo("train", "--params", str(params), "--cfg", "train.bach_size=4", cwd=project)
+    assert bad.returncode != 0 and "train.batch_size" in bad.stderr
+    missing = robo("train", "--params", str(tmp_path / "nope.yaml"), cwd=project)
+    assert missing.returncode != 0 and "nope.yaml" in missing.stderr
+
+
+def test_load_params_typed_values(project: Path) -> None:
+    cfg = validate(load_params(project / "params.yaml", ["train.steps=9", "tracking.uri=null"]))
+    assert cfg.train.steps == 9 and cfg.tracking.uri is None
+
+
+def test_stage_view_hides_undeclared_nodes(project: Path) -> None:
+    cfg = validate(compose([], root=project))
+    stage = Stage("probe", "probe", params=["train"])
+    view = stage.view(cfg)
+    assert view.train.steps == cfg.train.steps and view.paths.dataset == cfg.paths.dataset
+    with pytest.raises(Exception):
+        _ = view.policy
+    with pytest.raises(Exception):
+        view.train.steps = 1  # read-only: a stage cannot change its own parameters
+
+
+def test_compose_check_passes_then_fails_after_edit(project: Path) -> None:
+    out = robo("compose", "--check", cwd=project)
+    assert out.returncode == 0, out.stderr
+    path = project / "conf" / "train" / "default.yaml"
+    path.write_text(path.read_text().replace("steps: 2000", "steps: 1999"))
+    out = robo("compose", "--check", cwd=project)
+    assert out.returncode != 0 and "stale" in out.stderr
+    assert robo("compose", cwd=project).returncode == 0
+    assert robo("compose", "--check", cwd=project).returncode == 0
+    assert OmegaConf.load(project / "params.yaml").train.steps == 1999
+
+
+def test_committed_params_yaml_is_fresh() -> None:
+    root = Path(__file__).resolve().parents[1]
+    out = robo("compose", "--check", cwd=root)
+    assert out.returncode == 0, out.stderr
+
+
+def test_no_executing_resolvers_in_conf() -> None:
+    root = Path(__file__).resolve().parents[1]
+    for path in (root / "conf").rglob("*.yaml"):
+        text = path.read_text()
+        assert "${now:" not in text and "${eval:" not in text and "_target_" not in text, path
