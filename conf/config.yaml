@@ -14,6 +14,7 @@ defaults:
   - stats: default
   - train: default
   - eval: default
+  - report: default
   - deploy: default
   # The comparison pipeline trains every policy from one params.yaml: presets under policies.*
   - policy@policies.bc: bc

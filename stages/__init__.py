@@ -4,4 +4,4 @@ Each module defines `stage = Stage(...)` and a `run(cfg)`; heavy imports stay in
 """
 
 # Pipeline order; `robo --help` lists them in this order.
-STAGES = ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "deploy"]
+STAGES = ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "report", "deploy"]

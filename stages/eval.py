@@ -1,13 +1,22 @@
-"""robo eval policy=diffusion eval.episodes=50
+"""robo eval paths.checkpoint=data/checkpoints/diffusion eval.episodes=50
 
-Evaluates a checkpoint in the task's simulator (issue 6).
+Rolls a checkpoint out in the task's simulator on seeds disjoint from the recording seeds, in
+parallel worker processes: success rate with a 95% Wilson interval, collision rate, return,
+episode length and policy latency per chunk; MP4 rollouts and, for `obstacle`, a top-view PNG of
+the expert demonstrations and the policy's paths. Writes paths.evaluation/metrics.json.
 """
 
-from robo.stage import Stage, not_yet
+from robo.stage import Stage
 
 stage = Stage(
     name="eval",
-    help="Evaluate a trained policy in MuJoCo: success rate, collisions, rollouts.",
-    params=["eval", "env", "policy"],
+    help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
+    params=["eval", "env"],
 )
-run = stage.run(not_yet("eval", "issue 6 has not landed"))
+
+
+@stage.run
+def run(cfg):
+    from robo.evaluation.evaluate import evaluate
+
+    return evaluate(cfg)

@@ -19,9 +19,10 @@ from stages import STAGES
 def test_help_lists_every_stage(project: Path) -> None:
     out = robo("--help", cwd=project)
     assert out.returncode == 0
-    for name in ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "deploy"]:
+    names = ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "report", "deploy"]
+    for name in names:
         assert f"\n  {name} " in out.stdout, name
-    assert STAGES == ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "deploy"]
+    assert STAGES == names
 
 
 def test_cfg_prints_resolved_yaml_with_choice(project: Path) -> None:

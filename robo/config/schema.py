@@ -50,6 +50,7 @@ NODES: dict[str, Any] = {
     "stats": "robo.dataset.config:StatsConfig",
     "train": "robo.training.config:TrainConfig",
     "eval": "robo.evaluation.config:EvalConfig",
+    "report": "robo.evaluation.config:ReportConfig",
     "deploy": "robo.deploy.config:DeployConfig",
 }
 

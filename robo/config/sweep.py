@@ -7,6 +7,7 @@ sweep carries the same ROBO_GROUP, which becomes the `robo.group` tag of its MLf
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -50,14 +51,18 @@ class _Job:
     def __call__(self, cfg) -> int:
         from hydra.core.hydra_config import HydraConfig
 
-        overrides = list(HydraConfig.get().overrides.task)
+        hc = HydraConfig.get()
+        overrides = list(hc.overrides.task)
         env = {**os.environ, "ROBO_GROUP": self.group}
         cmd = job_command(self.stage, overrides, self.quiet, self.params)
         proc = subprocess.Popen(cmd, cwd=self.root, env=env)
         console.print(f"job pid {proc.pid}: robo {self.stage} {' '.join(overrides)}")
         code = proc.wait()
-        if code != 0:
-            raise RoboError(f"job `robo {self.stage} {' '.join(overrides)}` exited with {code}")
+        # The exit code goes to a file in the sweep folder (shared storage on a cluster), so the
+        # sweeping process can report failed jobs whatever launcher ran them.
+        status = Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json"
+        status.parent.mkdir(parents=True, exist_ok=True)
+        status.write_text(json.dumps({"overrides": overrides, "exit_code": code}))
         return code
 
 
@@ -77,10 +82,11 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
     group = f"sweep-{stage}-{sweep_id}"
     console.print(f"sweep {group}: {len(jobs)} job(s)")
     task = _Job(stage, str(root), group, quiet, params)
+    sweep_dir = root / ".robo" / "sweeps" / sweep_id
     hydra_args = [
         "--multirun",
         *overrides,
-        f"hydra.sweep.dir={root / '.robo' / 'sweeps' / sweep_id}",
+        f"hydra.sweep.dir={sweep_dir}",
         "hydra.job.chdir=false",
     ]
     argv = sys.argv
@@ -95,4 +101,10 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
         from hydra.core.global_hydra import GlobalHydra
 
         GlobalHydra.instance().clear()
+    results = [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("job-*.json"))]
+    failed = [r for r in results if r["exit_code"] != 0]
+    if len(results) < len(jobs) or failed:
+        bad = "; ".join(" ".join(r["overrides"]) for r in failed) or "jobs did not report"
+        raise RoboError(f"sweep {group}: {len(failed)} of {len(jobs)} job(s) failed ({bad})")
+    console.print(f"sweep {group}: {len(jobs)} job(s) succeeded")
     return 0

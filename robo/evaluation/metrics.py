@@ -1,0 +1,42 @@
+"""Summary statistics of evaluation episodes."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion (sane at 0 and n successes)."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate with its interval, collision rate, return, length and chunk latency."""
+    n = len(episodes)
+    wins = sum(bool(e["success"]) for e in episodes)
+    low, high = wilson_interval(wins, n)
+    latencies = sorted(x for e in episodes for x in e["chunk_latency_ms"])
+
+    def pct(q: float) -> float:
+        return latencies[min(len(latencies) - 1, int(q * len(latencies)))] if latencies else float("nan")
+
+    out: dict[str, Any] = {
+        "episodes": n,
+        "success_rate": wins / n if n else 0.0,
+        "success_ci_low": low,
+        "success_ci_high": high,
+        "mean_return": sum(e["return"] for e in episodes) / n if n else 0.0,
+        "mean_length": sum(e["length"] for e in episodes) / n if n else 0.0,
+        "latency_ms_p50": pct(0.5),
+        "latency_ms_p95": pct(0.95),
+    }
+    if any(e.get("collision") is not None for e in episodes):
+        out["collision_rate"] = sum(bool(e.get("collision")) for e in episodes) / n
+    return out

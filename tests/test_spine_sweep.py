@@ -1,0 +1,51 @@
+"""Multirun: a Hydra sweep runs each job as its own robo process, grouped in MLflow."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+from conftest import robo
+
+
+def fake_evals(project: Path) -> None:
+    for i, policy in enumerate(["bc", "act", "diffusion", "flow"]):
+        d = project / "reports" / "eval" / policy
+        d.mkdir(parents=True)
+        rate = 0.2 * (i + 1)
+        (d / "metrics.json").write_text(json.dumps({
+            "policy": policy, "episodes": 10, "success_rate": rate, "success_ci_low": rate - 0.1,
+            "success_ci_high": rate + 0.1, "collision_rate": 1 - rate, "mean_return": rate,
+            "mean_length": 100.0, "latency_ms_p50": 5.0, "latency_ms_p95": 7.0,
+        }))
+
+
+def test_multirun_runs_one_process_per_job_and_groups_runs(project: Path) -> None:
+    from mlflow.tracking import MlflowClient
+
+    fake_evals(project)
+    out = robo("report", "-m", "paths.report=out/a,out/b,out/c", cwd=project)
+    assert out.returncode == 0, out.stderr
+    pids = re.findall(r"job pid (\d+): robo report (\S+)", out.stderr)
+    assert len(pids) == 3 and len({p for p, _ in pids}) == 3
+    assert sorted(o for _, o in pids) == ["paths.report=out/a", "paths.report=out/b", "paths.report=out/c"]
+    for name in "abc":
+        assert "| flow | 80% |" in (project / "out" / name / "report.md").read_text()
+    client = MlflowClient(f"sqlite:///{project / '.robo' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
+    groups = {r.data.tags.get("robo.group") for r in runs}
+    assert len(runs) == 3 and len(groups) == 1 and groups.pop().startswith("sweep-report-")
+
+
+def test_multirun_rejects_a_bad_job_before_running_any(project: Path) -> None:
+    fake_evals(project)
+    out = robo("report", "-m", "paths.report=out/a,out/b", "report.polices=[bc]", "tracking=off", cwd=project)
+    assert out.returncode != 0
+    assert "report.policies" in out.stderr
+    assert "job pid" not in out.stderr and not (project / "out").exists()
+
+
+def test_failing_job_fails_the_sweep(project: Path) -> None:
+    out = robo("report", "-m", "paths.report=out/a,out/b", "tracking=off", cwd=project)  # no evals
+    assert out.returncode != 0
