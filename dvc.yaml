@@ -36,6 +36,8 @@ stages:
       - robo/dataset
     params:
       - validate
+      - env
+      - robot
     metrics:
       - ${paths.validation}:
           cache: false
@@ -61,3 +63,74 @@ stages:
       - stats
     outs:
       - ${paths.dataset}
+
+  # One training run per policy preset in params.yaml's `policies` node (bc, act, diffusion,
+  # flow); each lists only its own preset, so tuning one policy retrains only that one.
+  train:
+    foreach: ${policies}
+    do:
+      cmd: >-
+        robo train --params params.yaml policy=${key}
+        paths.checkpoint=${paths.checkpoints}/${key}
+      deps:
+        - ${paths.dataset}
+        - robo/policies
+        - robo/training
+      params:
+        - policies.${key}
+        - train
+      outs:
+        - ${paths.checkpoints}/${key}
+      metrics:
+        - ${paths.checkpoints}/${key}_metrics.json:
+            cache: false
+      plots:
+        - ${paths.checkpoints}/${key}_loss.tsv:
+            cache: false
+            x: step
+            y: loss
+
+  eval:
+    foreach: ${policies}
+    do:
+      cmd: >-
+        robo eval --params params.yaml
+        paths.checkpoint=${paths.checkpoints}/${key}
+        paths.evaluation=${paths.evaluations}/${key}
+      deps:
+        - ${paths.checkpoints}/${key}
+        - ${paths.dataset}
+        - robo/evaluation
+        - robo/sim
+      params:
+        - eval
+        - env
+      outs:
+        - ${paths.evaluations}/${key}/rollouts
+        - ${paths.evaluations}/${key}/overlay.png
+        - ${paths.evaluations}/${key}/episodes.jsonl
+      metrics:
+        - ${paths.evaluations}/${key}/metrics.json:
+            cache: false
+
+  report:
+    cmd: robo report --params params.yaml
+    deps:
+      - ${paths.evaluations}
+      - robo/evaluation/report.py
+    params:
+      - report
+    outs:
+      - ${paths.report}/report.md:
+          cache: false
+      - ${paths.report}/success.png:
+          cache: false
+    metrics:
+      - ${paths.report}/metrics.json:
+          cache: false
+    plots:
+      - ${paths.report}/success.json:
+          cache: false
+          x: policy
+          y: success_rate
+          template: bar_horizontal

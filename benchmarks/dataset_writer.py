@@ -1,0 +1,69 @@
+"""Writer throughput: frames/s with two 96x96 cameras, encoding included (median of repeats).
+
+    .venv/bin/python benchmarks/dataset_writer.py [--episodes 5] [--frames 150] [--codec libsvtav1]
+
+Reports frames/s from the first add_frame to close() (all videos encoded and committed),
+add_frame latency (p50/p99, what a control loop sees), save_episode time and queue blocking.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def run(root: Path, episodes: int, frames: int, codec: str) -> dict:
+    from robo.dataset.synthetic import features, frame
+    from robo.dataset.writer import DatasetWriter
+
+    cams = ("top", "wrist")
+    rng = np.random.default_rng(0)
+    data = [[frame(e, i, rng, cams, 96, 6) for i in range(frames)] for e in range(episodes)]
+    lat, saves = [], []
+    t0 = time.perf_counter()
+    w = DatasetWriter.create(root, fps=30, features=features(cams, 96, 6), video_codec=codec)
+    for e in range(episodes):
+        for f in data[e]:
+            t = time.perf_counter()
+            w.add_frame(f, task="bench")
+            lat.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        w.save_episode({"ep": e})
+        saves.append(time.perf_counter() - t)
+    q = w.queue_state()
+    w.close()
+    total = time.perf_counter() - t0
+    return {"fps": episodes * frames / total, "p50_us": np.percentile(lat, 50) * 1e6,
+            "p99_us": np.percentile(lat, 99) * 1e6, "save_ms": statistics.median(saves) * 1e3,
+            "blocked_s": q["blocked_s"]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=5)
+    ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--codec", default="libsvtav1")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    res = []
+    for _ in range(args.repeats):
+        with tempfile.TemporaryDirectory(prefix="robo-wbench-") as tmp:
+            res.append(run(Path(tmp) / "ds", args.episodes, args.frames, args.codec))
+    med = {k: statistics.median(x[k] for x in res) for k in res[0]}
+    runs = ", ".join(f"{x['fps']:,.0f}" for x in res)
+    print(f"writer {args.codec}, 2 cameras 96x96, {args.episodes}x{args.frames} frames: median "
+          f"{med['fps']:,.0f} frames/s (runs {runs}); add_frame p50 "
+          f"{med['p50_us']:.0f} us p99 {med['p99_us']:.0f} us; save_episode {med['save_ms']:.0f} ms; "
+          f"queue blocked {med['blocked_s']:.2f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,306 @@
+"""Fast windowed training loader with LeRobot's `delta_timestamps` semantics.
+
+Each video file is decoded once into a uint8 frame cache aligned with the global frame index:
+an in-RAM array when small (<= RAM_CACHE_BYTES), else a memory-mapped .npy under the cache
+dir ($ROBO_CACHE_DIR, default ~/.cache/robo/frames; keyed by the video files' path, size and
+mtime and the episodes' timestamps; least recently used files pruned beyond
+$ROBO_CACHE_MAX_GB). Parquet columns are contiguous numpy arrays. A sample is then a few numpy
+fancy-indexing operations, no decoding.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from robo.dataset import layout
+from robo.dataset.reader import DatasetMeta, load_columns
+from robo.errors import RoboError
+
+# Frame caches up to this size live in RAM (in_memory=None); larger ones are .npy memmaps.
+RAM_CACHE_BYTES = 256 * 2**20
+
+
+def prune_cache(folder: Path, keep: Path, max_bytes: int | None = None) -> None:
+    """Delete the least recently used cache files while the folder exceeds its budget
+    ($ROBO_CACHE_MAX_GB, default 20)."""
+    if max_bytes is None:
+        max_bytes = int(float(os.environ.get("ROBO_CACHE_MAX_GB", "20")) * 2**30)
+    files = [(p.stat().st_atime, p.stat().st_size, p) for p in folder.glob("*.npy")]
+    total = sum(f[1] for f in files)
+    for _, size, p in sorted(files):
+        if total <= max_bytes:
+            break
+        if p != keep:
+            p.unlink(missing_ok=True)  # a process still mapping it keeps its pages
+            total -= size
+
+
+def default_cache_dir() -> Path:
+    return Path(os.environ.get("ROBO_CACHE_DIR", Path.home() / ".cache" / "robo")) / "frames"
+
+
+def delta_indices(delta_timestamps: dict[str, list[float]], fps: int, tolerance_s: float,
+                  features: dict) -> dict[str, np.ndarray]:
+    """Offsets in frames; RoboError for unknown keys or offsets that are not multiples of 1/fps."""
+    out = {}
+    for key, deltas in (delta_timestamps or {}).items():
+        if key not in features:
+            raise RoboError(f"delta_timestamps: unknown feature {key!r} (features: {', '.join(features)})")
+        idx = []
+        for d in deltas:
+            k = round(float(d) * fps)
+            if abs(k / fps - float(d)) > tolerance_s:
+                raise RoboError(f"delta_timestamps[{key!r}]: {d} s is not a multiple of 1/fps = {1 / fps:.6f} s "
+                                f"within tolerance_s={tolerance_s} (nearest: {k / fps:.6f})")
+            idx.append(k)
+        out[key] = np.asarray(idx, np.int64)
+    return out
+
+
+class FrameCache:
+    """uint8 (total_frames, C, H, W) array of one camera, rows in global-index order.
+
+    Channel-first so that a sample converts to float with one contiguous numpy multiply
+    (torch's multi-threaded conversion of small tensors is slow on a busy machine)."""
+
+    @staticmethod
+    def build(meta: DatasetMeta, key: str, timestamps: np.ndarray, cache_dir: Path | None,
+              in_memory: bool) -> np.ndarray:
+        from robo.dataset.video import iter_frames
+
+        h, w, c = meta.features[key]["shape"]
+        total = meta.total_frames
+        files: dict[Path, list[int]] = {}
+        for ep in range(meta.total_episodes):
+            files.setdefault(meta.video_file(ep, key), []).append(ep)
+        target = None
+        if not in_memory:
+            sig = [[str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns] for p in files if p.exists()]
+            sig.append([[e["dataset_from_index"], e[f"videos/{key}/from_timestamp"]] for e in meta.episodes])
+            sig.append(hashlib.sha256(np.ascontiguousarray(timestamps).tobytes()).hexdigest())
+            digest = hashlib.sha256(json.dumps(sig).encode()).hexdigest()[:24]
+            target = Path(cache_dir or default_cache_dir()) / f"{digest}-{key}.npy"
+            if target.exists():
+                arr = np.load(target, mmap_mode="r")
+                if arr.shape == (total, c, h, w):
+                    return arr
+        out = np.zeros((total, c, h, w), np.uint8) if in_memory else None
+        if target is not None:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+            out = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=(total, c, h, w))
+        for path, eps in files.items():
+            if not path.exists():
+                raise RoboError(f"{path}: video file missing")
+            # File frame position -> global row, then decode straight into the cache: memory
+            # stays one frame, whatever the size of the video file.
+            rows: dict[int, int] = {}
+            for ep in eps:
+                e = meta.episodes[ep]
+                lo, hi = int(e["dataset_from_index"]), int(e["dataset_to_index"])
+                want = np.round((e[f"videos/{key}/from_timestamp"] + timestamps[lo:hi]) * meta.fps).astype(np.int64)
+                rows.update(zip(want.tolist(), range(lo, hi), strict=True))
+            filled = 0
+            for t, img in iter_frames(path):
+                row = rows.get(int(round(t * meta.fps)))
+                if row is not None:
+                    out[row] = img.transpose(2, 0, 1)
+                    filled += 1
+            if filled != len(rows):
+                raise RoboError(f"{path}: {len(rows) - filled} frames of its episodes are missing from "
+                                "the video (run robo validate)")
+        if target is not None:
+            out.flush()
+            del out
+            os.replace(tmp, target)
+            prune_cache(target.parent, keep=target)
+            return np.load(target, mmap_mode="r")
+        return out
+
+
+class WindowedDataset(torch.utils.data.Dataset):
+    """Items: windowed keys -> (T, ...) float32 tensors (images (T, C, H, W) in [0, 1]),
+    `<key>_is_pad` bool (T,), other features at the current frame, "task" str, and the indices."""
+
+    def __init__(self, root, delta_timestamps: dict[str, list[float]] | None = None,
+                 image_transform: Callable | None = None, tolerance_s: float = 1e-4,
+                 cache_dir: str | Path | None = None, in_memory: bool | None = None,
+                 video_keys: list[str] | None = None, episodes: list[int] | None = None):
+        self.meta = DatasetMeta(root)
+        if self.meta.total_episodes == 0:
+            raise RoboError(f"{self.meta.root}: the dataset has no episodes")
+        # Optional subset of episodes (e.g. a validation split): items map to their frames.
+        self._items: np.ndarray | None = None
+        if episodes is not None:
+            bad = [e for e in episodes if not 0 <= int(e) < self.meta.total_episodes]
+            if bad:
+                raise RoboError(f"episodes {bad[:5]} do not exist (the dataset has {self.meta.total_episodes})")
+            rng = [np.arange(self.meta.episodes[int(e)]["dataset_from_index"],
+                             self.meta.episodes[int(e)]["dataset_to_index"]) for e in episodes]
+            self._items = np.concatenate(rng) if rng else np.zeros(0, np.int64)
+        self.fps = self.meta.fps
+        self.tolerance_s = tolerance_s
+        self.image_transform = image_transform
+        self.delta = delta_indices(delta_timestamps or {}, self.fps, tolerance_s, self.meta.features)
+        self.columns = load_columns(self.meta)
+        n = self.meta.total_frames
+        starts = np.zeros(n, np.int64)
+        ends = np.zeros(n, np.int64)
+        for e in self.meta.episodes:
+            lo, hi = int(e["dataset_from_index"]), int(e["dataset_to_index"])
+            starts[lo:hi], ends[lo:hi] = lo, hi
+        self._start, self._end = starts, ends
+        # Video keys the items carry (all by default); their frames are cached once.
+        self.video_keys = list(self.meta.video_keys if video_keys is None else video_keys)
+        if in_memory is None:  # auto: small caches in RAM, large ones memory-mapped from disk
+            need = sum(self.meta.total_frames * int(np.prod(self.meta.features[k]["shape"])) for k in self.video_keys)
+            in_memory = need <= RAM_CACHE_BYTES
+        self.in_memory = in_memory
+        self.frames = {k: FrameCache.build(self.meta, k, self.columns["timestamp"], cache_dir and Path(cache_dir),
+                                           in_memory) for k in self.video_keys}
+        self._float_keys = [k for k in layout.numeric_keys(self.meta.features) if k not in layout.DEFAULT_FEATURES]
+        self._tasks = self.meta.tasks
+        # float32 copies once, so an item only slices (no per-item dtype conversion).
+        self._f32 = {k: np.ascontiguousarray(self.columns[k], np.float32) for k in self._float_keys}
+        self._scalars = {k: self.columns[k].tolist() for k in
+                         ("index", "episode_index", "frame_index", "task_index", "timestamp")}
+        self._plan: list = []
+        # Clamped window indices and pad masks per frame, precomputed while small (<= 64 MB).
+        self._tables: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for key, offs in self.delta.items():
+            if n * len(offs) * 9 <= 64 * 2**20:
+                q = np.arange(n)[:, None] + offs[None, :]
+                pad = (q < starts[:, None]) | (q >= ends[:, None])
+                q = np.minimum(np.maximum(q, starts[:, None]), ends[:, None] - 1)
+                self._tables[key] = (q, pad)
+
+    def __len__(self) -> int:
+        return self.meta.total_frames if self._items is None else len(self._items)
+
+    @property
+    def cache_bytes(self) -> int:
+        return int(sum(a.nbytes for a in self.frames.values()))
+
+    def _images(self, key: str, idx) -> torch.Tensor:
+        x = self.frames[key][idx]
+        out = np.empty(x.shape, np.float32)
+        np.multiply(x, np.float32(1.0 / 255.0), out=out)
+        return torch.from_numpy(out)
+
+    def _window(self, key: str, i: int) -> tuple[np.ndarray, np.ndarray]:
+        table = self._tables.get(key)
+        if table is not None:
+            return table[0][i], table[1][i]
+        q = self.delta[key] + i
+        start, end = self._start[i], self._end[i]
+        return np.minimum(np.maximum(q, start), end - 1), (q < start) | (q >= end)
+
+    def batch(self, indices) -> dict:
+        """A whole batch in a few vectorised gathers: the same tensors as collating the items
+        (windowed keys (B, T, ...), pads (B, T), ints (B,) int64, timestamp (B,) float32,
+        "task" a list of str). Much faster than per-item access plus torch's collate."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        n = len(self)
+        if len(idx) and (idx.min() < -n or idx.max() >= n):
+            raise IndexError(f"batch indices out of range 0..{n - 1}")
+        idx = np.where(idx < 0, idx + n, idx)
+        if self._items is not None:
+            idx = self._items[idx]
+        start, end = self._start[idx][:, None], self._end[idx][:, None]
+        out: dict = {}
+        for key, offs in self.delta.items():
+            q = idx[:, None] + offs[None, :]
+            out[f"{key}_is_pad"] = torch.from_numpy((q < start) | (q >= end))
+            q = np.minimum(np.maximum(q, start), end - 1)
+            if key in self.frames:
+                out[key] = self._images(key, q)
+            elif key in self._f32:
+                out[key] = torch.from_numpy(self._f32[key][q])
+            else:
+                out[key] = torch.from_numpy(np.asarray(self.columns[key][q]))
+        for key in self._float_keys:
+            if key not in self.delta:
+                out[key] = torch.from_numpy(self._f32[key][idx])
+        for key in self.video_keys:
+            if key not in self.delta:
+                out[key] = self._images(key, idx)
+        if self.image_transform is not None:
+            for key in self.video_keys:
+                out[key] = torch.stack([self.image_transform(x) for x in out[key]])
+        for k in ("index", "episode_index", "frame_index", "task_index"):
+            out[k] = torch.from_numpy(np.ascontiguousarray(self.columns[k][idx], dtype=np.int64))
+        out["timestamp"] = torch.from_numpy(np.ascontiguousarray(self.columns["timestamp"][idx], dtype=np.float32))
+        out["task"] = [self._tasks[t] for t in out["task_index"].tolist()]
+        return out
+
+    def __getitem__(self, i) -> dict:
+        """One sample (an int) or a batch (a list / array of ints, see `batch`). In a sample,
+        index/episode_index/frame_index/task_index are Python ints and timestamp a float (the
+        default collate turns them into the same batch tensors as LeRobot's)."""
+        if type(i) is not int:
+            if not isinstance(i, (int, np.integer)) and not (torch.is_tensor(i) and i.ndim == 0):
+                return self.batch(i)
+            i = int(i)
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(f"sample {i} out of range 0..{len(self) - 1}")
+        if self._items is not None:
+            i = int(self._items[i])
+        plan = self._plan or self._make_plan()
+        item: dict = {}
+        from_numpy = torch.from_numpy
+        for key, pad_key, kind, src, table in plan:
+            if table is not None:
+                q, pad = table[0][i], table[1][i]
+            else:
+                q, pad = self._window(key, i)
+            item[pad_key] = from_numpy(pad.copy())  # never hand out views of the tables
+            if kind == 0:
+                item[key] = from_numpy(src[q])
+            elif kind == 1:
+                item[key] = self._images(key, q)
+            else:
+                item[key] = from_numpy(np.asarray(src[q]))
+        for key, src in self._current_floats:
+            item[key] = from_numpy(src[i].copy())
+        for key in self._current_videos:
+            item[key] = self._images(key, i)
+        if self.image_transform is not None:
+            for key in self.video_keys:
+                item[key] = self.image_transform(item[key])
+        for k, v in self._scalars.items():
+            item[k] = v[i]
+        item["task"] = self._tasks[item["task_index"]]
+        return item
+
+    def _make_plan(self) -> list:
+        """Per windowed key: (key, pad key, 0 float / 1 image / 2 other, source, index table)."""
+        plan = []
+        for key in self.delta:
+            kind, src = (1, None) if key in self.frames else (0, self._f32[key]) if key in self._f32 \
+                else (2, self.columns[key])
+            plan.append((key, f"{key}_is_pad", kind, src, self._tables.get(key)))
+        self._current_floats = [(k, self._f32[k]) for k in self._float_keys if k not in self.delta]
+        self._current_videos = [k for k in self.video_keys if k not in self.delta]
+        self._plan = plan
+        return plan
+
+def make_loader(ds: WindowedDataset, batch_size: int, shuffle: bool = True, drop_last: bool = False,
+                num_workers: int = 0, generator: torch.Generator | None = None,
+                sampler=None) -> torch.utils.data.DataLoader:
+    """A DataLoader that fetches whole batches with `ds.batch` (no per-item collate)."""
+    base = sampler
+    if base is None:
+        data = torch.utils.data
+        base = data.RandomSampler(ds, generator=generator) if shuffle else data.SequentialSampler(ds)
+    batches = torch.utils.data.BatchSampler(base, batch_size, drop_last)
+    return torch.utils.data.DataLoader(ds, batch_size=None, sampler=batches, num_workers=num_workers,
+                                       persistent_workers=num_workers > 0)

@@ -1,0 +1,171 @@
+"""MP4 encoding, concatenation (remux, no re-encode), truncation and decoding with PyAV."""
+
+from __future__ import annotations
+
+import os
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+# SVT-AV1 prints a banner per encoder on stderr; keep only its errors.
+os.environ.setdefault("SVT_LOG", "1")
+
+import av  # noqa: E402
+
+from robo.errors import RoboError  # noqa: E402
+
+CODECS = ("libsvtav1", "h264", "libx264")
+
+
+def encoder_options(codec: str, crf: int, gop: int) -> tuple[str, dict[str, str]]:
+    """(PyAV encoder name, options) for a codec choice; LeRobot's defaults for libsvtav1."""
+    if codec == "libsvtav1":
+        return "libsvtav1", {"g": str(gop), "crf": str(crf), "preset": "12"}
+    if codec in ("h264", "libx264"):
+        # No B-frames: pts == dts, so episodes concatenate by a plain time offset.
+        return "libx264", {"g": str(gop), "crf": str(crf), "bf": "0", "preset": "veryfast"}
+    raise RoboError(f"video_codec {codec!r} is not supported; use one of {', '.join(CODECS)}")
+
+
+class EpisodeEncoder:
+    """Encodes the frames of one episode of one camera into a (staging) MP4 file."""
+
+    def __init__(self, path: Path, width: int, height: int, fps: int, codec: str = "libsvtav1",
+                 pix_fmt: str = "yuv420p", crf: int = 30, gop: int = 2):
+        name, options = encoder_options(codec, crf, gop)
+        if name not in av.codecs_available:
+            raise RoboError(f"this PyAV build has no {name} encoder; set video_codec=h264")
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.container = av.open(str(self.path), "w")
+        self.stream = self.container.add_stream(name, rate=fps, options=options)
+        self.stream.width, self.stream.height, self.stream.pix_fmt = width, height, pix_fmt
+        self.stream.time_base = Fraction(1, fps)
+        self.pix_fmt = pix_fmt
+        self.frames = 0
+
+    def encode(self, image: np.ndarray) -> None:
+        frame = av.VideoFrame.from_ndarray(image, format="rgb24").reformat(format=self.pix_fmt)
+        frame.pts = self.frames
+        for packet in self.stream.encode(frame):
+            self.container.mux(packet)
+        self.frames += 1
+
+    def close(self) -> int:
+        for packet in self.stream.encode():
+            self.container.mux(packet)
+        self.container.close()
+        return self.frames
+
+
+def concat_videos(parts: list[tuple[Path, int]], out: Path, fps: int) -> None:
+    """Remux `(file, frames_to_keep)` parts one after the other into `out` (no re-encoding).
+
+    Part k starts at the sum of the earlier parts' frame counts / fps, which is what the
+    episodes' from_timestamp records. Packets past `frames_to_keep` are dropped (truncation).
+    """
+    out.parent.mkdir(parents=True, exist_ok=True)
+    dst = av.open(str(out), "w", format="mp4")
+    ostream = None
+    offset_s = Fraction(0)
+    try:
+        for path, keep in parts:
+            with av.open(str(path)) as src:
+                istream = src.streams.video[0]
+                if ostream is None:
+                    ostream = dst.add_stream_from_template(istream, opaque=True)
+                tb = istream.time_base
+                limit = Fraction(keep, fps) - Fraction(1, 2 * fps)
+                shift = round(offset_s / tb)
+                for packet in src.demux(istream):
+                    if packet.pts is None:  # flush packet at end of stream
+                        continue
+                    if packet.pts * tb > limit:
+                        continue
+                    packet.pts += shift
+                    packet.dts = packet.pts if packet.dts is None else packet.dts + shift
+                    packet.stream = ostream
+                    dst.mux(packet)
+            offset_s += Fraction(keep, fps)
+    finally:
+        dst.close()
+
+
+def probe(path: Path) -> dict:
+    """Decode a whole file: frame count, frame times (s) and resolution. Raises RoboError."""
+    try:
+        with av.open(str(path)) as c:
+            s = c.streams.video[0]
+            times = [float(f.time) for f in c.decode(s)]
+            rate = s.average_rate or s.guessed_rate
+            return {"frames": len(times), "timestamps": np.asarray(times), "width": s.width,
+                    "height": s.height, "codec": s.codec_context.name,
+                    "fps": float(rate) if rate else None}
+    except av.FFmpegError as e:
+        raise RoboError(f"{path}: cannot decode the video ({e})") from None
+
+
+def iter_frames(path: Path):
+    """(time in seconds, uint8 HxWx3 RGB) for every frame, decoded in order."""
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        s.thread_type = "AUTO"
+        for f in c.decode(s):
+            yield float(f.time), f.to_ndarray(format="rgb24")
+
+
+def decode_all(path: Path, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame as uint8 (N, H, W, 3) RGB with its time in seconds; writes into `out` if given."""
+    frames: list[np.ndarray] = []
+    times: list[float] = []
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        s.thread_type = "AUTO"
+        for i, f in enumerate(c.decode(s)):
+            img = f.to_ndarray(format="rgb24")
+            if out is not None:
+                out[i] = img
+            else:
+                frames.append(img)
+            times.append(float(f.time))
+    arr = out if out is not None else (np.stack(frames) if frames else np.zeros((0, 0, 0, 3), np.uint8))
+    return arr, np.asarray(times)
+
+
+class FrameReader:
+    """Random and sequential access to the frames of one MP4 by timestamp (seek + decode)."""
+
+    def __init__(self, path: Path, fps: int):
+        self.path = Path(path)
+        self.fps = fps
+        self.container = av.open(str(self.path))
+        self.stream = self.container.streams.video[0]
+        self._iter = None
+        self._last: tuple[float, np.ndarray] | None = None
+
+    def _restart(self, t: float) -> None:
+        offset = int(t / self.stream.time_base)
+        self.container.seek(max(offset, 0), stream=self.stream, backward=True, any_frame=False)
+        self._iter = self.container.decode(self.stream)
+        self._last = None
+
+    def frame_at(self, t: float, tolerance_s: float = 1e-4) -> np.ndarray:
+        """The frame whose time is `t` (seconds in the file); RoboError if none is close."""
+        half = 0.5 / self.fps
+        if self._iter is None or self._last is None or t < self._last[0] - tolerance_s or t > self._last[0] + 2.0:
+            self._restart(t)
+        elif abs(self._last[0] - t) <= min(half, max(tolerance_s, 1e-3)):
+            return self._last[1]
+        for f in self._iter:
+            ft = float(f.time)
+            if ft < t - half:
+                continue
+            self._last = (ft, f.to_ndarray(format="rgb24"))
+            if abs(ft - t) > half:
+                break
+            return self._last[1]
+        raise RoboError(f"{self.path}: no frame at t={t:.4f}s (the video is shorter than its episodes say)")
+
+    def close(self) -> None:
+        self.container.close()

@@ -1,0 +1,29 @@
+"""robo stats stats.image_samples_per_episode=20
+
+Recomputes meta/stats.json (min, max, mean, std, count, q01/q10/q50/q90/q99; images per
+channel on pixels/255 from sampled frames) and the per-episode stats, streaming with bounded
+memory, from paths.annotated_dataset into the final version paths.dataset (training reads it).
+"""
+
+from robo.stage import Stage
+
+stage = Stage(
+    name="stats",
+    help="Recompute dataset statistics into the final dataset version (paths.dataset).",
+    params=["stats"],
+)
+
+
+@stage.run
+def run(cfg) -> dict:
+    from pathlib import Path
+
+    from robo import tracking
+    from robo.dataset import layout
+    from robo.dataset.compute_stats import recompute_stats
+
+    s = cfg.stats
+    summary = recompute_stats(cfg.paths.annotated_dataset, cfg.paths.dataset,
+                              image_samples_per_episode=s.image_samples_per_episode, bins=s.bins)
+    tracking.log_artifact(str(Path(cfg.paths.dataset) / layout.STATS))
+    return summary

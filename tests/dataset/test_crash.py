@@ -1,0 +1,120 @@
+"""Crash safety: SIGKILL of a writer process loses at most the episode in progress."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from robo.dataset import layout
+from robo.dataset.reader import LeRobotDataset
+from robo.dataset.validate import validate_dataset
+from robo.dataset.writer import DatasetWriter
+
+SCRIPT = textwrap.dedent("""
+    import sys, time, numpy as np
+    from robo.dataset.synthetic import features, frame
+    from robo.dataset.writer import DatasetWriter
+    root, saved, endless = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "1"
+    cams = ("top", "wrist")
+    w = DatasetWriter.create(root, fps=30, features=features(cams, 32, 4), robot_type="t")
+    rng = np.random.default_rng(0)
+    for ep in range(saved + 1):
+        i = 0
+        while True:
+            w.add_frame(frame(ep, i, rng, cams, 32, 4), task="reach")
+            i += 1
+            if ep < saved and i == 12:
+                w.save_episode({"ep": ep})
+                break
+            if ep == saved and i == 5:
+                print("MID-EPISODE", flush=True)
+            if ep == saved and not endless and i == 12:
+                w.save_episode({"ep": ep})
+                print("SAVED", flush=True)
+                time.sleep(60)
+            time.sleep(0.002)
+""")
+
+
+def run_writer(root, saved: int, endless: bool, env=None):
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, str(root), str(saved), "1" if endless else "0"],
+                            stdout=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
+
+
+def test_sigkill_mid_episode(tmp_path):
+    root = tmp_path / "ds"
+    proc = run_writer(root, saved=2, endless=True)
+    try:
+        assert proc.stdout.readline().strip() == "MID-EPISODE"
+        time.sleep(0.05)  # the encoder has frames of the unsaved episode in flight
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    report = validate_dataset(root)  # as left behind, without any repair
+    assert report["ok"], report["errors"]
+    assert report["episodes"] == 2 and report["frames"] == 24
+    ds = LeRobotDataset(root)
+    assert ds.episode_metadata(1) == {"ep": 1}
+    # Resume appends after the saved episodes and cleans the staging files.
+    w = DatasetWriter.open(root)
+    assert not (root / layout.STAGING).exists()
+    from robo.dataset.synthetic import frame
+    rng = np.random.default_rng(5)
+    for i in range(3):
+        w.add_frame(frame(2, i, rng, ("top", "wrist"), 32, 4), task="reach")
+    assert w.save_episode() == 2
+    w.close()
+    report = validate_dataset(root)
+    assert report["ok"] and report["frames"] == 27
+
+
+@pytest.mark.parametrize("step,kept", [("journal", 2), ("videos", 2), ("data", 2), ("episodes", 3)])
+def test_sigkill_inside_save_is_repaired(tmp_path, step, kept):
+    """A kill between the files of a save leaves the journal; open() rolls back or forward."""
+    root = tmp_path / "ds"
+    proc = run_writer(root, saved=2, endless=False, env={"ROBO_WRITER_CRASH_AFTER": f"{step}:2"})
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == -signal.SIGKILL and "SAVED" not in out
+    assert (root / layout.JOURNAL).exists()
+    report = validate_dataset(root)  # as left behind: the committed episodes validate
+    assert report["ok"], report["errors"]
+    assert report["episodes"] == min(kept, 3) and any("interrupted" in w["message"] for w in report["warnings"])
+    assert len(LeRobotDataset(root)) == 12 * min(kept, 3)  # the reader sees committed episodes only
+    w = DatasetWriter.open(root)  # repairs
+    assert w.num_episodes == kept
+    w.close()
+    report = validate_dataset(root)
+    assert report["ok"], report["errors"]
+    assert report["episodes"] == kept and report["frames"] == 12 * kept
+
+
+@pytest.mark.slow
+def test_random_kills(tmp_path):
+    """SIGKILL at random moments of a stream of short episodes: always valid, always resumable."""
+    import random
+
+    rnd = random.Random(7)
+    script = SCRIPT.replace("if ep < saved and i == 12:", "if ep < saved and i == 6:")
+    for it in range(6):
+        root = tmp_path / f"ds{it}"
+        proc = subprocess.Popen([sys.executable, "-c", script, str(root), "40", "1"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(rnd.uniform(0.8, 2.5))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if not (root / layout.INFO).exists():
+            continue
+        report = validate_dataset(root)
+        assert report["ok"], report["errors"]
+        w = DatasetWriter.open(root)
+        assert w.num_episodes == report["episodes"]
+        w.close()
+        assert validate_dataset(root)["ok"]
