@@ -7,7 +7,9 @@ stages:
     cmd: robo calibrate --params params.yaml
     deps:
       - robo/robots
+      - robo/sim
     params:
+      - env
       - robot
       - calibrate
     outs:
@@ -37,7 +39,6 @@ stages:
     params:
       - validate
       - env
-      - robot
     metrics:
       - ${paths.validation}:
           cache: false

@@ -1,0 +1,61 @@
+"""Scripted experts: success rate over seeded episodes (no cameras), obstacle's left/right split.
+
+    .venv/bin/python benchmarks/sim_expert.py [--episodes 100]
+
+Seeds are the ones `robo record` uses with record.seed=0 (episode k, first take); the sides are
+the recorder's balanced assignment. Acceptance: >= 95% success for each task, split 40-60%.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+import robo.sim  # noqa: E402,F401
+
+
+def main() -> None:
+    from robo.sim import make_env
+    from robo.sim.config import ObstacleEnvConfig, PickPlaceEnvConfig
+    from robo.sim.record import episode_seed
+    from robo.sim.teleop import ScriptedTeleop
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=100)
+    args = ap.parse_args()
+    for cfg in (ObstacleEnvConfig(), PickPlaceEnvConfig(cameras=[])):
+        env = make_env(cfg)
+        teleop = ScriptedTeleop(None, env, seed=0)
+        ok, sides, frames, collisions = 0, [], 0, 0
+        t0 = time.perf_counter()
+        for ep in range(args.episodes):
+            seed = episode_seed(0, ep, 0)
+            obs, info = env.reset(seed=seed)
+            teleop.reset(obs, info, np.random.default_rng([seed, 1]), ep, ep)
+            while True:
+                obs, _, terminated, truncated, info = env.step(teleop.act(obs))
+                frames += 1
+                if terminated or truncated:
+                    break
+            ok += bool(info["is_success"])
+            collisions += bool(info.get("collision", False))
+            sides.append(teleop.metadata.get("expert_side"))
+        wall = time.perf_counter() - t0
+        line = (f"{cfg.name}: expert success {ok}/{args.episodes} = {100 * ok / args.episodes:.0f}% "
+                f"(target >= 95%), mean {frames / args.episodes:.0f} frames/episode, "
+                f"{frames / wall:.0f} sim frames/s without cameras")
+        if cfg.name == "obstacle":
+            left = sides.count("left")
+            line += (f"; left/right {left}/{args.episodes - left} "
+                     f"({100 * left / args.episodes:.0f}% left, target 40-60%); collisions {collisions}")
+        print(line)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,32 @@
+"""dvc.yaml agrees with the stages: same parameter nodes, paths only through ${paths.*}."""
+
+from __future__ import annotations
+
+import importlib
+import re
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _stages() -> dict:
+    return yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+
+
+def test_each_dvc_stage_lists_exactly_the_nodes_its_robo_stage_reads() -> None:
+    for name, spec in _stages().items():
+        body = spec.get("do", spec)
+        stage = importlib.import_module(f"stages.{name}").stage
+        declared = [p.replace("policies.${key}", "policy") for p in body.get("params", [])]
+        assert sorted(declared) == sorted(stage.params), name
+        assert body["cmd"].split()[:3] == ["robo", name, "--params"], name
+
+
+def test_paths_are_never_written_twice() -> None:
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    literal = {v for k, v in params["paths"].items()}
+    text = (ROOT / "dvc.yaml").read_text()
+    for value in literal:
+        assert not re.search(rf"(?<![\w/$]){re.escape(value)}(?![\w])", text), value
