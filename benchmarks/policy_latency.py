@@ -1,0 +1,87 @@
+"""Inference latency per action chunk at batch 1, state input (the obstacle task's sizes).
+
+    .venv/bin/python benchmarks/policy_latency.py [--threads 2] [--repeats 50] [--policies diffusion flow act bc]
+
+Prints the median and the 10th/90th percentiles in ms per `predict_action_chunk` call. Configs:
+the CPU defaults, except that diffusion/flow use the U-Net widths of --down-dims (default
+[64, 128, 256]: about 4.5 M parameters, the size the goals are set for; 10 DDIM / Euler steps).
+Goals: diffusion and flow <= 30 ms, act <= 10 ms. The machine is shared: compare medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from robo.policies import make_policy
+from robo.policies.config import POLICY_SCHEMAS
+
+GOALS_MS = {"diffusion": 30.0, "flow": 30.0, "act": 10.0}
+
+
+def features(state_dim: int, action_dim: int) -> dict:
+    return {"observation.state": {"dtype": "float32", "shape": [state_dim]},
+            "action": {"dtype": "float32", "shape": [action_dim]}}
+
+
+def stats_for(feats: dict) -> dict:
+    return {k: {"mean": np.zeros(v["shape"]), "std": np.ones(v["shape"]), "min": -np.ones(v["shape"]),
+                "max": np.ones(v["shape"])} for k, v in feats.items()}
+
+
+def build(name: str, state_dim: int, action_dim: int, down_dims: list[int]):
+    feats = features(state_dim, action_dim)
+    cfg = POLICY_SCHEMAS[name](down_dims=down_dims) if name in ("diffusion", "flow") else POLICY_SCHEMAS[name]()
+    return make_policy(cfg, feats, stats_for(feats)).eval()
+
+
+def time_chunks(policy, repeats: int, state_dim: int) -> list[float]:
+    obs = {"observation.state": torch.randn(1, state_dim)}
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(3):  # warm-up: allocator, cached weight layouts
+        policy.predict_action_chunk(obs, gen)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        policy.predict_action_chunk(obs, gen)
+        times.append((time.perf_counter() - start) * 1000)
+    return times
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--down-dims", type=int, nargs="+", default=[64, 128, 256])
+    ap.add_argument("--repeats", type=int, default=30, help="chunks per policy per round")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds, policies interleaved (load drifts)")
+    ap.add_argument("--state-dim", type=int, default=10)
+    ap.add_argument("--action-dim", type=int, default=7)
+    ap.add_argument("--policies", nargs="+", default=["diffusion", "flow", "act", "bc"])
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"threads={args.threads} rounds={args.rounds} x repeats={args.repeats} state={args.state_dim} "
+          f"action={args.action_dim} load average={os.getloadavg()[0]:.2f}")
+    policies = {n: build(n, args.state_dim, args.action_dim, args.down_dims) for n in args.policies}
+    samples: dict[str, list[list[float]]] = {n: [] for n in policies}
+    for _ in range(args.rounds):
+        for name, policy in policies.items():
+            samples[name].append(time_chunks(policy, args.repeats, args.state_dim))
+    print(f"{'policy':<10} {'params':>8} {'median':>9} {'best round':>11} {'p10':>8} {'p90':>8}  goal")
+    for name, rounds in samples.items():
+        times = [t for r in rounds for t in r]
+        median = statistics.median(times)
+        best = min(statistics.median(r) for r in rounds)
+        q = np.percentile(times, [10, 90])
+        params = sum(p.numel() for p in policies[name].parameters()) / 1e6
+        goal = GOALS_MS.get(name)
+        verdict = "" if goal is None else f"<= {goal:.0f} ms {'ok' if median <= goal else 'MISSED'}"
+        print(f"{name:<10} {params:>7.2f}M {median:>7.2f}ms {best:>9.2f}ms {q[0]:>6.2f}ms {q[1]:>6.2f}ms  {verdict}")
+
+
+if __name__ == "__main__":
+    main()

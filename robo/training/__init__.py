@@ -1,0 +1,1 @@
+"""Training on the Lightning Trainer, and checkpoint folders (safetensors + JSON, no pickle)."""

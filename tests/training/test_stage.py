@@ -1,0 +1,63 @@
+"""`robo train` end to end through the real CLI: checkpoint, DVC metrics/plot, MLflow run, resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def robo(*args, cwd):
+    env = {k: v for k, v in os.environ.items() if k != "ROBO_PROJECT"}
+    return subprocess.run([sys.executable, "-m", "robo", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_path):
+    project = tmp_path / "project"
+    shutil.copytree(ROOT / "conf", project / "conf")
+    shutil.copytree(recorded, project / "data" / "dataset")
+    small = ["policy=flow", "policy.down_dims=[16,32]", "policy.time_embed_dim=16", "policy.horizon=8",
+             "policy.n_action_steps=4", "policy.cameras=[]", "train.batch_size=8", "train.log_every=5",
+             "train.threads=1"]
+    done = robo("train", *small, "train.steps=10", "train.stop_after=5", cwd=project)
+    assert done.returncode == 0, done.stdout + done.stderr
+    ckpt = project / "data" / "checkpoints" / "flow"
+    assert json.loads((ckpt / "config.json").read_text())["step"] == 5
+    done = robo("train", *small, "train.steps=10", "train.resume=true", cwd=project)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "final_loss" in done.stdout
+    config = json.loads((ckpt / "config.json").read_text())
+    assert config["step"] == 10 and config["policy"]["down_dims"] == [16, 32]
+    metrics = json.loads((project / "data" / "checkpoints" / "flow_metrics.json").read_text())
+    assert metrics["step"] == 10 and metrics["samples_per_s"] > 0 and 0 <= metrics["data_wait_share"] <= 1
+    curve = (project / "data" / "checkpoints" / "flow_loss.tsv").read_text().splitlines()
+    assert curve[0] == "step\tloss\tlr" and curve[-1].startswith("10\t")
+
+    import mlflow
+
+    mlflow.set_tracking_uri(f"sqlite:///{project / '.robo' / 'mlflow.db'}")
+    runs = mlflow.search_runs(experiment_names=["robo"], output_format="list")
+    last = max(runs, key=lambda r: r.info.start_time)
+    assert last.info.status == "FINISHED"
+    client = mlflow.MlflowClient()
+    assert [m.step for m in client.get_metric_history(last.info.run_id, "loss")] == [10]
+    assert client.get_metric_history(last.info.run_id, "lr")
+    assert last.data.params["policy.name"] == "flow"
+    names = {a.path for a in client.list_artifacts(last.info.run_id, "checkpoint")}
+    assert "checkpoint/model.safetensors" in names
+
+
+def test_robo_train_missing_stats_is_one_line_error(recorded, tmp_path):
+    project = tmp_path / "project"
+    shutil.copytree(ROOT / "conf", project / "conf")
+    shutil.copytree(recorded, project / "data" / "dataset")
+    (project / "data" / "dataset" / "meta" / "stats.json").unlink()
+    done = robo("train", "policy=bc", "train.steps=2", "tracking.enabled=false", cwd=project)
+    assert done.returncode != 0
+    assert "robo stats" in done.stderr + done.stdout and "Traceback" not in done.stderr
