@@ -65,16 +65,22 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             f"eval seeds {min(overlap)}..{max(overlap)} were used to record {dataset}: "
             "set eval.seed beyond the recording seeds"
         )
-    from robo.evaluation.checks import check_checkpoint
+    from robo.evaluation.checks import check_checkpoint, check_task
+    from robo.sim import make_env
 
-    check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
+    config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
+    probe = make_env(cfg.env)
+    check_task(config, probe, ckpt)
+    probe.close()
     out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob("rollout_*.mp4"):
-        stale.unlink()
+    videos = out / "rollouts"
+    if videos.is_dir():
+        for stale in videos.glob("*.mp4"):
+            stale.unlink()
     workers = min(int(ecfg.workers), len(seeds))
     jobs: list[list[tuple[int, str | None]]] = [[] for _ in range(workers)]
     for i, seed in enumerate(seeds):
-        video = str(out / f"rollout_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
+        video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
         jobs[i % workers].append((seed, video))
     env_node = OmegaConf.to_container(cfg.env, resolve=True)
     task = str(cfg.env.task)
@@ -91,7 +97,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             bar.advance(task_id)
     results.sort(key=lambda r: r["seed"])
     metrics = summarize(results)
-    metrics["policy"] = ckpt.name
+    metrics["policy"] = str(config["policy"].get("name", ckpt.name))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     with open(out / "episodes.jsonl", "w") as fh:
         for r in results:

@@ -16,19 +16,33 @@ def _hand_xy(env: Any, state: np.ndarray) -> list[float] | None:
     return None
 
 
-def run_episode(env: Any, policy: Any, seed: int, task: str, *, video: Path | None = None,
-                ensemble: Any = None) -> dict[str, Any]:
-    """One episode: receding-horizon chunks (or temporal ensembling), figures and the hand path."""
+def timed_chunks(policy: Any) -> list[float]:
+    """Time every predict_action_chunk call of `policy`; returns the list the times go to (ms)."""
+    latencies: list[float] = []
+    predict = policy.predict_action_chunk
+
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = predict(*args, **kwargs)
+        latencies.append((time.perf_counter() - t0) * 1000.0)
+        return out
+
+    policy.predict_action_chunk = wrapper
+    return latencies
+
+
+def run_episode(env: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
+                video: Path | None = None) -> dict[str, Any]:
+    """One episode of closed-loop control (chunks executed receding-horizon), its figures and
+    the hand path; `latencies` is the list timed_chunks() fills."""
     import torch
 
     from robo.policies.base import observation_to_batch
 
     obs, info = env.reset(seed=seed)
     policy.reset()
-    if ensemble is not None:
-        ensemble.reset()
     generator = torch.Generator().manual_seed(seed)
-    latencies: list[float] = []
+    latencies.clear()
     path = []
     total = 0.0
     frames = []
@@ -40,16 +54,7 @@ def run_episode(env: Any, policy: Any, seed: int, task: str, *, video: Path | No
             path.append(xy)
         if video is not None:
             frames.append(env.render())
-        batch = observation_to_batch(obs, task=task)
-        t0 = time.perf_counter()
-        if ensemble is not None:
-            action, predicted = ensemble.step(policy, batch, generator)
-        else:
-            queued = len(policy._action_queue)
-            action = policy.select_action(batch, generator)
-            predicted = queued == 0
-        if predicted:  # a new chunk was computed at this step
-            latencies.append((time.perf_counter() - t0) * 1000.0)
+        action = policy.select_action(observation_to_batch(obs, task=task), generator)
         obs, reward, terminated, truncated, info = env.step(action[0].cpu().numpy())
         total += reward
         steps += 1
@@ -72,35 +77,9 @@ def run_episode(env: Any, policy: Any, seed: int, task: str, *, video: Path | No
         "collision": info.get("collision"),
         "return": total,
         "length": steps,
-        "chunk_latency_ms": latencies,
+        "chunk_latency_ms": list(latencies),
         "hand_path": path,
     }
-
-
-class TemporalEnsemble:
-    """ACT's temporal ensembling: a chunk every step, overlapping predictions averaged with
-    weights exp(-k*i), the oldest prediction weighted most (as in the ACT paper)."""
-
-    def __init__(self, k: float):
-        self.k = float(k)
-        self.reset()
-
-    def reset(self) -> None:
-        self._chunks: list[tuple[int, Any]] = []
-        self._t = 0
-
-    def step(self, policy: Any, batch: dict, generator: Any) -> tuple[Any, bool]:
-        import torch
-
-        window = policy._push_obs(batch)
-        chunk = policy.predict_action_chunk(window, generator)[0]  # (H, A)
-        self._chunks.append((self._t, chunk))
-        self._chunks = [(t0, c) for t0, c in self._chunks if self._t - t0 < c.shape[0]]
-        preds = torch.stack([c[self._t - t0] for t0, c in self._chunks])  # oldest first
-        weights = torch.exp(-self.k * torch.arange(len(preds), dtype=preds.dtype))
-        action = (preds * weights[:, None]).sum(0) / weights.sum()
-        self._t += 1
-        return action[None], True
 
 
 def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
@@ -108,6 +87,7 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     import torch
     from omegaconf import OmegaConf
 
+    from robo.errors import RoboError
     from robo.evaluation.checks import load_checked
     from robo.sim import make_env
 
@@ -115,12 +95,17 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     env_cfg = OmegaConf.create(args["env"])
     env = make_env(env_cfg)
     policy = load_checked(Path(args["checkpoint"]), env, args["device"])
-    if args.get("n_action_steps"):
+    if args.get("temporal_ensemble") is not None:
+        if not hasattr(policy.config, "temporal_ensemble_coeff"):
+            raise RoboError(f"eval.temporal_ensemble applies to act, not {policy.config.name}")
+        policy.config.temporal_ensemble_coeff = float(args["temporal_ensemble"])
+        policy.config.n_action_steps = 1  # a chunk every step, overlapping chunks averaged
+    elif args.get("n_action_steps"):
         policy.config.n_action_steps = int(args["n_action_steps"])
-    ensemble = TemporalEnsemble(args["temporal_ensemble"]) if args.get("temporal_ensemble") is not None else None
+    latencies = timed_chunks(policy)
     out = []
     for seed, video in args["jobs"]:
-        out.append(run_episode(env, policy, seed, args["task"], video=Path(video) if video else None,
-                               ensemble=ensemble))
+        out.append(run_episode(env, policy, seed, args["task"], latencies,
+                               video=Path(video) if video else None))
     env.close()
     return out

@@ -1,0 +1,104 @@
+"""The whole default DAG through `dvc repro` on tiny settings, in a temporary copy."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import ROOT, copy_project, robo
+
+TINY = [
+    "record.episodes=6",
+    "record.video_codec=h264",
+    "train.steps=4",
+    "train.batch_size=8",
+    "train.save_every=4",
+    "train.log_every=2",
+    "train.warmup_steps=1",
+    "eval.episodes=2",
+    "eval.workers=1",
+    "eval.videos=1",
+    "eval.overlay_demos=3",
+]
+
+
+def _env() -> dict:
+    bindir = str(Path(sys.executable).parent)
+    return {**os.environ, "PATH": bindir + os.pathsep + os.environ.get("PATH", ""), "DVC_NO_ANALYTICS": "1"}
+
+
+def _dvc(repo: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    out = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo, env=_env(), capture_output=True,
+                         text=True, timeout=1500)
+    if check:
+        assert out.returncode == 0, f"dvc {' '.join(args)} failed:\n{out.stdout[-4000:]}\n{out.stderr[-4000:]}"
+    return out
+
+
+@pytest.fixture(scope="module")
+def repo(tmp_path_factory) -> Path:
+    repo = copy_project(tmp_path_factory.mktemp("dag") / "repo")
+    shutil.copytree(ROOT / "robo", repo / "robo", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / ".dvc", repo / ".dvc", ignore=shutil.ignore_patterns("tmp", "cache"))
+    out = robo("compose", *TINY, cwd=repo)
+    assert out.returncode == 0, out.stderr
+    env = {**_env(), "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t"}
+    for cmd in (["git", "init", "-q"], ["git", "add", "-A"], ["git", "commit", "-qm", "tiny"]):
+        subprocess.run(cmd, cwd=repo, env=env, check=True, capture_output=True)
+    _dvc(repo, "repro")
+    return repo
+
+
+def test_every_stage_writes_its_outputs(repo: Path) -> None:
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    paths = params["paths"]
+    assert list((repo / paths["calibration"]).glob("*.json"))
+    for key in ("raw_dataset", "annotated_dataset", "dataset"):
+        info = json.loads((repo / paths[key] / "meta" / "info.json").read_text())
+        assert info["codebase_version"] == "v3.0" and info["total_episodes"] == 6
+    assert (repo / paths["dataset"] / "meta" / "stats.json").is_file()
+    report = json.loads((repo / paths["validation"]).read_text())
+    assert report["ok"] is True and report["num_errors"] == 0
+    for policy in ("bc", "act", "diffusion", "flow"):
+        ckpt = repo / paths["checkpoints"] / policy
+        assert {"config.json", "model.safetensors", "stats.safetensors"} <= {p.name for p in ckpt.iterdir()}
+        metrics = json.loads((repo / paths["evaluations"] / policy / "metrics.json").read_text())
+        assert metrics["episodes"] == 2 and 0.0 <= metrics["success_rate"] <= 1.0
+        assert metrics["success_ci_low"] <= metrics["success_rate"] <= metrics["success_ci_high"]
+        assert list((repo / paths["evaluations"] / policy / "rollouts").glob("*.mp4"))
+        assert (repo / paths["evaluations"] / policy / "overlay.png").stat().st_size > 10_000
+    table = (repo / paths["report"] / "report.md").read_text()
+    for policy in ("bc", "act", "diffusion", "flow"):
+        assert f"| {policy} |" in table
+    assert (repo / paths["report"] / "success.png").is_file()
+    shown = _dvc(repo, "metrics", "show", "--json")
+    assert "success_rate" in shown.stdout
+
+
+def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -> None:
+    again = _dvc(repo, "repro")
+    assert "Running stage" not in again.stdout
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["eval"]["episodes"] = 3
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    status = json.loads(_dvc(repo, "status", "--json").stdout)
+    assert set(status) == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "report"}
+
+
+def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
+    stages = {r.data.tags["robo.dvc_stage"] for r in runs}
+    assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@flow", "report"} <= stages
+    groups = {r.data.tags.get("robo.group") for r in runs}
+    assert len(groups) == 1 and groups.pop().startswith("dvc-")
