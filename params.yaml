@@ -1,4 +1,6 @@
 paths:
+  root: data
+  reports: reports
   calibration: data/calibration
   raw_dataset: data/raw
   validation: reports/validate.json
@@ -97,7 +99,7 @@ calibrate:
   min_range_ticks: 200
   sweep_seconds: 1.5
 record:
-  episodes: 20
+  episodes: 100
   seed: 0
   resume: false
   overwrite: false

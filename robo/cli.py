@@ -148,6 +148,33 @@ def compose_command(
         _fail(exc)
 
 
+@app.command("pipeline")
+def pipeline_command(
+    name: str = typer.Argument(..., help="Pipeline folder under pipelines/, e.g. pick_place."),
+    check: bool = typer.Option(False, "--check", help="Exit non-zero when the file is out of date."),
+) -> None:
+    """Write pipelines/NAME/dvc.yaml from the top-level dvc.yaml (same stages, own params file)."""
+    from robo.config.pipelines import render
+    from robo.project import find_root
+
+    try:
+        root = find_root()
+        target = root / "pipelines" / name / "dvc.yaml"
+        text = render(root, name)
+        if check:
+            if not target.is_file() or target.read_text() != text:
+                raise RoboError(f"{target} is out of date with dvc.yaml: run `robo pipeline {name}`")
+            console.print(f"{target} is up to date")
+            return
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(text)
+        console.print(f"wrote {target}")
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001
+        _fail(exc)
+
+
 def main() -> None:
     app()
 

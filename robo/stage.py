@@ -22,6 +22,8 @@ class Stage:
     name: str
     help: str
     params: list[str] = field(default_factory=list)
+    # paths.* keys the stage writes: a sweep gives each job its own copy of them
+    outputs: list[str] = field(default_factory=list)
     fn: Callable[[DictConfig], Any] | None = None
 
     def run(self, fn: Callable[[DictConfig], Any]) -> Callable[[DictConfig], Any]:

@@ -98,7 +98,9 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
     """Open one MLflow run for a stage; mark it FAILED when the body raises."""
     global _run
     tcfg = cfg.tracking
-    if not tcfg.enabled:
+    # Under DDP every rank runs the stage; only the global rank 0 reports.
+    rank = max(int(os.environ.get(k, "0") or 0) for k in ("RANK", "LOCAL_RANK", "NODE_RANK"))
+    if not tcfg.enabled or rank != 0:
         yield None
         return
     import logging

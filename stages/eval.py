@@ -12,6 +12,7 @@ stage = Stage(
     name="eval",
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
     params=["eval", "env"],
+    outputs=["evaluation"],
 )
 
 

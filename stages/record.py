@@ -13,6 +13,7 @@ stage = Stage(
     help=("Record demonstrations in simulation into a LeRobot v3.0 dataset. record.episodes=N "
           "records N episodes; with record.resume=true it appends N MORE to the existing dataset."),
     params=["env", "robot", "teleop", "record"],
+    outputs=["raw_dataset"],
 )
 
 

@@ -10,6 +10,7 @@ stage = Stage(
     name="report",
     help="Compare evaluated policies: markdown table, metrics JSON and a bar chart.",
     params=["report"],
+    outputs=["report"],
 )
 
 

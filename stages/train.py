@@ -12,6 +12,7 @@ stage = Stage(
     name="train",
     help="Train a policy (bc, act, diffusion, flow) on the dataset; writes a checkpoint folder.",
     params=["policy", "train"],
+    outputs=["checkpoint"],
 )
 
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
-from conftest import robo
+from robo_testing import robo
 from robo.config.compose import compose, load_params
 from robo.config.validate import validate
 from robo.errors import ConfigError

@@ -30,3 +30,18 @@ def test_paths_are_never_written_twice() -> None:
     text = (ROOT / "dvc.yaml").read_text()
     for value in literal:
         assert not re.search(rf"(?<![\w/$]){re.escape(value)}(?![\w])", text), value
+
+
+def test_pick_place_pipeline_is_generated_from_the_default_one() -> None:
+    from robo.config.pipelines import render
+
+    assert (ROOT / "pipelines" / "pick_place" / "dvc.yaml").read_text() == render(ROOT, "pick_place")
+
+
+def test_pick_place_params_are_fresh(tmp_path: Path) -> None:
+    from robo.config.compose import write_params
+
+    fresh = tmp_path / "params.yaml"
+    write_params(fresh, ["+experiment=pick_place_cpu"], ROOT)
+    assert (ROOT / "pipelines" / "pick_place" / "params.yaml").read_text() == fresh.read_text()
+    assert yaml.safe_load(fresh.read_text())["env"]["name"] == "pick_place"

@@ -6,7 +6,7 @@ import json
 import re
 from pathlib import Path
 
-from conftest import robo
+from robo_testing import robo
 
 
 def fake_evals(project: Path) -> None:
@@ -49,3 +49,13 @@ def test_multirun_rejects_a_bad_job_before_running_any(project: Path) -> None:
 def test_failing_job_fails_the_sweep(project: Path) -> None:
     out = robo("report", "-m", "paths.report=out/a,out/b", "tracking=off", cwd=project)  # no evals
     assert out.returncode != 0
+
+
+def test_sweep_jobs_get_their_own_outputs(project: Path) -> None:
+    fake_evals(project)
+    out = robo("report", "-m", "report.policies=[bc],[flow]", "tracking=off", cwd=project)
+    assert out.returncode == 0, out.stderr
+    first = (project / "reports" / "report@report.policies=[bc]" / "report.md").read_text()
+    second = (project / "reports" / "report@report.policies=[flow]" / "report.md").read_text()
+    assert "| bc |" in first and "| flow |" not in first
+    assert "| flow |" in second and "| bc |" not in second

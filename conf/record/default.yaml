@@ -1,4 +1,4 @@
-episodes: 20              # episodes THIS run records; with resume=true, N MORE are appended
+episodes: 100             # episodes THIS run records; with resume=true, N MORE are appended
 seed: 0                   # base seed: episode k, take a gets SeedSequence([seed, k, a])
 resume: false             # append to the dataset at paths.raw_dataset instead of creating it
 overwrite: false          # delete an existing dataset at paths.raw_dataset first

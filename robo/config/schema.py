@@ -15,6 +15,8 @@ from robo.registry import load_object
 
 @dataclass
 class PathsConfig:
+    root: str = "data"
+    reports: str = "reports"
     calibration: str = "data/calibration"
     raw_dataset: str = "data/raw"
     validation: str = "reports/validate.json"

@@ -45,14 +45,23 @@ def job_command(stage: str, overrides: list[str], quiet: bool, params: Path | No
 class _Job:
     """The task function Hydra's launcher calls once per job (picklable for remote launchers)."""
 
-    def __init__(self, stage: str, root: str, group: str, quiet: bool, params: Path | None):
+    def __init__(self, stage: str, root: str, group: str, quiet: bool, params: Path | None,
+                 outputs: list[str]):
         self.stage, self.root, self.group, self.quiet, self.params = stage, root, group, quiet, params
+        self.outputs = outputs
 
     def __call__(self, cfg) -> int:
         from hydra.core.hydra_config import HydraConfig
 
         hc = HydraConfig.get()
         overrides = list(hc.overrides.task)
+        # Jobs must not overwrite each other's outputs: each writes beside the usual path,
+        # e.g. data/checkpoints/diffusion@train.seed=1.
+        tag = ",".join(o.replace("/", "-").replace("'", "").replace('"', "") for o in overrides)
+        tag = tag or f"job{hc.job.num}"
+        for key in self.outputs:
+            if not any(o.startswith(f"paths.{key}=") for o in overrides):
+                overrides.append(f"paths.{key}='{cfg.paths[key]}@{tag}'")  # quoted: the tag has , and =
         env = {**os.environ, "ROBO_GROUP": self.group}
         cmd = job_command(self.stage, overrides, self.quiet, self.params)
         proc = subprocess.Popen(cmd, cwd=self.root, env=env)
@@ -81,7 +90,10 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
     sweep_id = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
     group = f"sweep-{stage}-{sweep_id}"
     console.print(f"sweep {group}: {len(jobs)} job(s)")
-    task = _Job(stage, str(root), group, quiet, params)
+    import importlib
+
+    outputs = list(importlib.import_module(f"stages.{stage}").stage.outputs) if len(jobs) > 1 else []
+    task = _Job(stage, str(root), group, quiet, params, outputs)
     sweep_dir = root / ".robo" / "sweeps" / sweep_id
     hydra_args = [
         "--multirun",

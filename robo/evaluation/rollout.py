@@ -87,7 +87,6 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     import torch
     from omegaconf import OmegaConf
 
-    from robo.errors import RoboError
     from robo.evaluation.checks import load_checked
     from robo.sim import make_env
 
@@ -95,13 +94,9 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     env_cfg = OmegaConf.create(args["env"])
     env = make_env(env_cfg)
     policy = load_checked(Path(args["checkpoint"]), env, args["device"])
-    if args.get("temporal_ensemble") is not None:
-        if not hasattr(policy.config, "temporal_ensemble_coeff"):
-            raise RoboError(f"eval.temporal_ensemble applies to act, not {policy.config.name}")
-        policy.config.temporal_ensemble_coeff = float(args["temporal_ensemble"])
-        policy.config.n_action_steps = 1  # a chunk every step, overlapping chunks averaged
-    elif args.get("n_action_steps"):
-        policy.config.n_action_steps = int(args["n_action_steps"])
+    # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
+    policy.set_execution(n_action_steps=args.get("n_action_steps"),
+                         temporal_ensemble_coeff=args.get("temporal_ensemble"))
     latencies = timed_chunks(policy)
     out = []
     for seed, video in args["jobs"]:

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import ROOT, copy_project, robo
+from robo_testing import ROOT, copy_project, robo
 
 TINY = [
     "record.episodes=6",
@@ -89,7 +89,7 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
     params = yaml.safe_load((repo / "params.yaml").read_text())
     params["eval"]["episodes"] = 3
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    status = json.loads(_dvc(repo, "status", "--json").stdout)
+    status = json.loads(_dvc(repo, "status", "dvc.yaml", "--json").stdout)
     assert set(status) == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "report"}
 
 

@@ -1,0 +1,17 @@
+# @package _global_
+# pick_place at paper scale on a GPU: the *_gpu policy presets and the gpu trainer.
+#   robo compose +experiment=pick_place_gpu -o pipelines/pick_place/params.yaml
+defaults:
+  - override /env: pick_place
+  - override /train: gpu
+  - override /policy@policies.act: act_gpu
+  - override /policy@policies.diffusion: diffusion_gpu
+  - override /policy@policies.flow: flow_gpu
+paths:
+  root: data/pick_place
+  reports: reports/pick_place
+record:
+  episodes: 200
+eval:
+  episodes: 50
+  workers: 8

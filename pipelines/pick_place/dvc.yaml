@@ -1,0 +1,137 @@
+# Generated from the top-level dvc.yaml by `robo pipeline pick_place`; do not edit by hand.
+# Parameters: pipelines/pick_place/params.yaml (`robo compose +experiment=pick_place_cpu -o pipelines/pick_place/params.yaml`).
+stages:
+  calibrate:
+    cmd: robo calibrate --params pipelines/pick_place/params.yaml
+    deps:
+    - robo/robots
+    - robo/sim
+    outs:
+    - ${paths.calibration}
+    params:
+    - pipelines/pick_place/params.yaml:
+      - env
+      - robot
+      - calibrate
+    wdir: ../..
+  record:
+    cmd: robo record --params pipelines/pick_place/params.yaml
+    deps:
+    - ${paths.calibration}
+    - robo/sim
+    - robo/robots
+    - robo/dataset
+    outs:
+    - ${paths.raw_dataset}
+    params:
+    - pipelines/pick_place/params.yaml:
+      - env
+      - robot
+      - teleop
+      - record
+    wdir: ../..
+  validate:
+    cmd: robo validate --params pipelines/pick_place/params.yaml
+    deps:
+    - ${paths.raw_dataset}
+    - ${paths.calibration}
+    - robo/dataset
+    metrics:
+    - ${paths.validation}:
+        cache: false
+    params:
+    - pipelines/pick_place/params.yaml:
+      - validate
+      - env
+    wdir: ../..
+  annotate:
+    cmd: robo annotate --params pipelines/pick_place/params.yaml
+    deps:
+    - ${paths.raw_dataset}
+    - ${paths.validation}
+    - robo/dataset
+    outs:
+    - ${paths.annotated_dataset}
+    params:
+    - pipelines/pick_place/params.yaml:
+      - annotate
+    wdir: ../..
+  stats:
+    cmd: robo stats --params pipelines/pick_place/params.yaml
+    deps:
+    - ${paths.annotated_dataset}
+    - robo/dataset
+    outs:
+    - ${paths.dataset}
+    params:
+    - pipelines/pick_place/params.yaml:
+      - stats
+    wdir: ../..
+  train:
+    do:
+      cmd: robo train --params pipelines/pick_place/params.yaml policy=${key} paths.checkpoint=${paths.checkpoints}/${key}
+      deps:
+      - ${paths.dataset}
+      - robo/policies
+      - robo/training
+      metrics:
+      - ${paths.checkpoints}/${key}_metrics.json:
+          cache: false
+      outs:
+      - ${paths.checkpoints}/${key}
+      params:
+      - pipelines/pick_place/params.yaml:
+        - policies.${key}
+        - train
+      plots:
+      - ${paths.checkpoints}/${key}_loss.tsv:
+          cache: false
+          x: step
+          y: loss
+      wdir: ../..
+    foreach: ${policies}
+  eval:
+    do:
+      cmd: robo eval --params pipelines/pick_place/params.yaml paths.checkpoint=${paths.checkpoints}/${key}
+        paths.evaluation=${paths.evaluations}/${key}
+      deps:
+      - ${paths.checkpoints}/${key}
+      - ${paths.dataset}
+      - robo/evaluation
+      - robo/sim
+      metrics:
+      - ${paths.evaluations}/${key}/metrics.json:
+          cache: false
+      outs:
+      - ${paths.evaluations}/${key}/rollouts
+      - ${paths.evaluations}/${key}/overlay.png
+      - ${paths.evaluations}/${key}/episodes.jsonl
+      params:
+      - pipelines/pick_place/params.yaml:
+        - eval
+        - env
+      wdir: ../..
+    foreach: ${policies}
+  report:
+    cmd: robo report --params pipelines/pick_place/params.yaml
+    deps:
+    - ${paths.evaluations}
+    - robo/evaluation/report.py
+    metrics:
+    - ${paths.report}/metrics.json:
+        cache: false
+    outs:
+    - ${paths.report}/report.md:
+        cache: false
+    - ${paths.report}/success.png:
+        cache: false
+    params:
+    - pipelines/pick_place/params.yaml:
+      - report
+    plots:
+    - ${paths.report}/success.json:
+        cache: false
+        template: bar_horizontal
+        x: policy
+        y: success_rate
+    wdir: ../..

@@ -1,0 +1,320 @@
+paths:
+  root: data/pick_place
+  reports: reports/pick_place
+  calibration: data/pick_place/calibration
+  raw_dataset: data/pick_place/raw
+  validation: reports/pick_place/validate.json
+  annotated_dataset: data/pick_place/annotated
+  dataset: data/pick_place/dataset
+  checkpoints: data/pick_place/checkpoints
+  checkpoint: data/pick_place/checkpoints/diffusion
+  evaluations: reports/pick_place/eval
+  evaluation: reports/pick_place/eval/diffusion
+  report: reports/pick_place/report
+env:
+  name: pick_place
+  task: put the cube in the bin
+  fps: 30
+  physics_substeps: 10
+  episode_seconds: 7.0
+  cameras:
+  - top
+  - wrist
+  image_size: 96
+  cube_x:
+  - 0.14
+  - 0.21
+  cube_y:
+  - -0.04
+  - 0.09
+  cube_yaw:
+  - -0.785
+  - 0.785
+  cube_size: 0.03
+  bin_center:
+  - 0.1
+  - -0.16
+  bin_jitter:
+  - 0.01
+  - 0.01
+  expert_speed: 1.0
+robot:
+  name: sim
+  id: sim_arm_0
+  stuck_motors: []
+teleop:
+  name: scripted
+policy:
+  name: diffusion
+  n_obs_steps: 2
+  horizon: 16
+  n_action_steps: 8
+  cameras: null
+  normalization:
+    STATE: min_max
+    VISUAL: mean_std
+    ACTION: min_max
+  vision:
+    channels:
+    - 32
+    - 64
+    - 128
+    blocks: 1
+    norm: group
+    maxpool: true
+    keypoints: 32
+    feature_dim: 64
+    crop: null
+    pretrained: null
+  lr: 0.001
+  weight_decay: 1.0e-06
+  mask_padding: false
+  use_ema: true
+  ema_power: 0.75
+  ema_max_decay: 0.9999
+  down_dims:
+  - 32
+  - 64
+  - 128
+  kernel_size: 5
+  n_groups: 8
+  time_embed_dim: 128
+  num_inference_steps: 10
+  num_train_timesteps: 100
+  beta_schedule: squaredcos_cap_v2
+  beta_start: 0.0001
+  beta_end: 0.02
+  prediction_type: epsilon
+  clip_sample: true
+  clip_sample_range: 1.0
+tracking:
+  enabled: true
+  uri: null
+  experiment: robo
+calibrate:
+  overwrite: true
+  min_range_ticks: 200
+  sweep_seconds: 1.5
+record:
+  episodes: 60
+  seed: 0
+  resume: false
+  overwrite: false
+  discard_failed: true
+  max_attempts: 5
+  realtime: false
+  video_codec: h264
+validate:
+  dataset: data/pick_place/raw
+  check_videos: true
+  tolerance_s: 0.0001
+  stats_rtol: 0.0001
+  calibration: data/pick_place/calibration/sim_arm_0.json
+  calibration_margin: 0.0
+annotate:
+  source: recorded
+  file: null
+  template: null
+stats:
+  image_samples_per_episode: 20
+  bins: 4096
+train:
+  steps: 3000
+  batch_size: 32
+  lr: null
+  weight_decay: null
+  betas:
+  - 0.95
+  - 0.999
+  warmup_steps: 100
+  min_lr_ratio: 0.0
+  grad_clip: 10.0
+  precision: 32-true
+  seed: 0
+  deterministic: true
+  accelerator: auto
+  devices: auto
+  strategy: auto
+  num_nodes: 1
+  num_workers: 0
+  threads: 1
+  resume: false
+  stop_after: null
+  save_every: 500
+  log_every: 25
+  metrics_file: null
+  curve_file: null
+eval:
+  episodes: 30
+  seed: 100000
+  workers: 2
+  videos: 3
+  n_action_steps: null
+  temporal_ensemble: null
+  overlay_demos: 40
+  device: cpu
+report:
+  policies:
+  - bc
+  - act
+  - diffusion
+  - flow
+deploy:
+  host: 127.0.0.1
+  port: 8765
+policies:
+  bc:
+    name: bc
+    n_obs_steps: 1
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    mask_padding: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    hidden_dims:
+    - 256
+    - 256
+    - 256
+    dropout: 0.0
+  act:
+    name: act
+    n_obs_steps: 1
+    horizon: 32
+    n_action_steps: 16
+    cameras: null
+    normalization:
+      STATE: mean_std
+      VISUAL: mean_std
+      ACTION: mean_std
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.0005
+    weight_decay: 0.0001
+    mask_padding: true
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_encoder_layers: 2
+    n_decoder_layers: 1
+    n_vae_encoder_layers: 2
+    latent_dim: 32
+    use_vae: true
+    kl_weight: 10.0
+    dropout: 0.0
+    temporal_ensemble_coeff: null
+  diffusion:
+    name: diffusion
+    n_obs_steps: 2
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    mask_padding: false
+    use_ema: true
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    down_dims:
+    - 32
+    - 64
+    - 128
+    kernel_size: 5
+    n_groups: 8
+    time_embed_dim: 128
+    num_inference_steps: 10
+    num_train_timesteps: 100
+    beta_schedule: squaredcos_cap_v2
+    beta_start: 0.0001
+    beta_end: 0.02
+    prediction_type: epsilon
+    clip_sample: true
+    clip_sample_range: 1.0
+  flow:
+    name: flow
+    n_obs_steps: 2
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    mask_padding: false
+    use_ema: true
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    down_dims:
+    - 32
+    - 64
+    - 128
+    kernel_size: 5
+    n_groups: 8
+    time_embed_dim: 128
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999
+    time_scale: 1000.0
