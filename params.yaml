@@ -29,8 +29,8 @@ env:
   - 0.0
   - 0.25
   goal_jitter:
-  - 0.03
-  - 0.01
+  - 0.0
+  - 0.0
   obstacle_center:
   - 0.0
   - 0.17
@@ -122,7 +122,7 @@ stats:
   image_samples_per_episode: 20
   bins: 4096
 train:
-  steps: 2000
+  steps: 1500
   batch_size: 64
   lr: null
   weight_decay: null

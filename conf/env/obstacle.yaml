@@ -9,7 +9,7 @@ image_size: 96                      # camera images are image_size x image_size 
 start_center: [0.0, 0.08]           # hand start region centre (m, top view; base at the origin)
 start_jitter: [0.02, 0.01]          # start drawn uniformly within +- this around the centre
 goal_center: [0.0, 0.25]            # goal region centre (m)
-goal_jitter: [0.03, 0.01]           # goal drawn uniformly within +- this
+goal_jitter: [0.0, 0.0]             # goal drawn within +- this; the goal is not observed, so keep it fixed
 obstacle_center: [0.0, 0.17]        # the post in the middle (m)
 obstacle_radius: 0.03               # post radius (m)
 goal_tolerance: 0.02                # success: hand within this distance of the goal (m)

@@ -1,5 +1,5 @@
 # Training on the Lightning Trainer (CPU defaults). The checkpoint goes to paths.checkpoint.
-steps: 2000             # optimiser steps in total (a resumed run ends at the same step)
+steps: 1500             # optimiser steps in total (a resumed run ends at the same step)
 batch_size: 64          # samples per step and device
 lr: null                # AdamW learning rate; null: the policy's lr
 weight_decay: null      # AdamW weight decay; null: the policy's weight_decay
