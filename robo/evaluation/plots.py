@@ -55,8 +55,8 @@ def success_bars(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
     names = [r["policy"] for r in rows]
     rate = np.array([r["success_rate"] for r in rows])
-    low = rate - np.array([r["success_ci_low"] for r in rows])
-    high = np.array([r["success_ci_high"] for r in rows]) - rate
+    low = np.clip(rate - np.array([r["success_ci_low"] for r in rows]), 0, None)
+    high = np.clip(np.array([r["success_ci_high"] for r in rows]) - rate, 0, None)
     coll = [r.get("collision_rate") for r in rows]
     fig, ax = plt.subplots(figsize=(5.5, 3.6), dpi=120)
     x = np.arange(len(rows))
