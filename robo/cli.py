@@ -110,6 +110,18 @@ for _name in STAGES:
     _stage_command(_name)
 
 
+def _write_or_check(target: Path, text: str, check: bool, stale: str) -> None:
+    """Write a generated file, or with --check fail when the committed one differs."""
+    if check:
+        if not target.is_file() or target.read_text() != text:
+            raise RoboError(f"{target} {stale}")
+        console.print(f"{target} is up to date")
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(text)
+    console.print(f"wrote {target}")
+
+
 @app.command("compose")
 def compose_command(
     overrides: Optional[list[str]] = OVERRIDES,
@@ -133,15 +145,7 @@ def compose_command(
 
             validate(OmegaConf.load(fresh))
             text = fresh.read_text()
-        if check:
-            if not target.is_file():
-                raise RoboError(f"{target} does not exist: run `robo compose` and commit it")
-            if target.read_text() != text:
-                raise RoboError(f"{target} is stale against conf/: run `robo compose` and commit it")
-            console.print(f"{target.name} is up to date with conf/")
-            return
-        target.write_text(text)
-        console.print(f"wrote {target}")
+        _write_or_check(target, text, check, "is stale against conf/: run `robo compose` and commit it")
     except (typer.Exit, typer.Abort):
         raise
     except BaseException as exc:  # noqa: BLE001
@@ -161,14 +165,7 @@ def pipeline_command(
         root = find_root()
         target = root / "pipelines" / name / "dvc.yaml"
         text = render(root, name)
-        if check:
-            if not target.is_file() or target.read_text() != text:
-                raise RoboError(f"{target} is out of date with dvc.yaml: run `robo pipeline {name}`")
-            console.print(f"{target} is up to date")
-            return
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(text)
-        console.print(f"wrote {target}")
+        _write_or_check(target, text, check, f"is out of date with dvc.yaml: run `robo pipeline {name}`")
     except (typer.Exit, typer.Abort):
         raise
     except BaseException as exc:  # noqa: BLE001

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -107,7 +108,9 @@ def test_compose_check_passes_then_fails_after_edit(project: Path) -> None:
     out = robo("compose", "--check", cwd=project)
     assert out.returncode == 0, out.stderr
     path = project / "conf" / "train" / "default.yaml"
-    path.write_text(path.read_text().replace("steps: 2000", "steps: 1999"))
+    text = path.read_text()
+    assert re.search(r"^steps: \d+", text, re.M)
+    path.write_text(re.sub(r"^steps: \d+", "steps: 1999", text, flags=re.M))
     out = robo("compose", "--check", cwd=project)
     assert out.returncode != 0 and "stale" in out.stderr
     assert robo("compose", cwd=project).returncode == 0
