@@ -66,4 +66,6 @@ def summary(title: str, figures: Mapping[str, Any]) -> None:
 
 def error(message: str) -> None:
     """One line, red, on stderr — shown even under --quiet."""
-    Console(stderr=True, highlight=False, soft_wrap=True).print(f"[bold red]error:[/] {message}")
+    from rich.markup import escape
+
+    Console(stderr=True, highlight=False, soft_wrap=True).print(f"[bold red]error:[/] {escape(message)}")

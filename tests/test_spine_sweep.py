@@ -55,7 +55,7 @@ def test_sweep_jobs_get_their_own_outputs(project: Path) -> None:
     fake_evals(project)
     out = robo("report", "-m", "report.policies=[bc],[flow]", "tracking=off", cwd=project)
     assert out.returncode == 0, out.stderr
-    first = (project / "reports" / "report@report.policies=[bc]" / "report.md").read_text()
-    second = (project / "reports" / "report@report.policies=[flow]" / "report.md").read_text()
+    first = (project / "reports" / "report@report.policies=[bc],tracking=off" / "report.md").read_text()
+    second = (project / "reports" / "report@report.policies=[flow],tracking=off" / "report.md").read_text()
     assert "| bc |" in first and "| flow |" not in first
     assert "| flow |" in second and "| bc |" not in second

@@ -65,7 +65,7 @@ class _Job:
         env = {**os.environ, "ROBO_GROUP": self.group}
         cmd = job_command(self.stage, overrides, self.quiet, self.params)
         proc = subprocess.Popen(cmd, cwd=self.root, env=env)
-        console.print(f"job pid {proc.pid}: robo {self.stage} {' '.join(overrides)}")
+        console.print(f"job pid {proc.pid}: robo {self.stage} {' '.join(overrides)}", markup=False)
         code = proc.wait()
         # The exit code goes to a file in the sweep folder (shared storage on a cluster), so the
         # sweeping process can report failed jobs whatever launcher ran them.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -83,16 +84,6 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     assert "success_rate" in shown.stdout
 
 
-def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -> None:
-    again = _dvc(repo, "repro")
-    assert "Running stage" not in again.stdout
-    params = yaml.safe_load((repo / "params.yaml").read_text())
-    params["eval"]["episodes"] = 3
-    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    status = json.loads(_dvc(repo, "status", "dvc.yaml", "--json").stdout)
-    assert set(status) == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "report"}
-
-
 def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     from mlflow.tracking import MlflowClient
 
@@ -102,3 +93,16 @@ def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@flow", "report"} <= stages
     groups = {r.data.tags.get("robo.group") for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-")
+
+
+def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -> None:
+    again = _dvc(repo, "repro")
+    assert "Running stage" not in again.stdout
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["eval"]["episodes"] = 3
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    status = json.loads(_dvc(repo, "status", "dvc.yaml", "--json").stdout)
+    assert set(status) == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow"}
+    rerun = _dvc(repo, "repro", "dvc.yaml").stdout
+    ran = set(re.findall(r"Running stage '([^']+)'", rerun))
+    assert ran == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "report"}, rerun[-2000:]
