@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robo.dataset.features import video_feature
 from robo.dataset.writer import DatasetWriter
 
 
@@ -16,8 +17,7 @@ def features(cameras: tuple[str, ...] = ("top", "wrist"), size: int = 32, dim: i
         "action": {"dtype": "float32", "shape": [dim], "names": names},
     }
     for cam in cameras:
-        out[f"observation.images.{cam}"] = {"dtype": "video", "shape": [size, size, 3],
-                                            "names": ["height", "width", "channels"]}
+        out[f"observation.images.{cam}"] = video_feature(size, size)
     return out
 
 

@@ -9,6 +9,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from robo.dataset.features import video_feature
 from robo.errors import RoboError
 from robo.sim.render import CameraRenderer
 
@@ -196,9 +197,5 @@ class MujocoTask(gym.Env):
             "action": {"dtype": "float32", "shape": [n], "names": list(self.joints)},
         }
         for cam in self.cameras:
-            feats[f"observation.images.{cam}"] = {
-                "dtype": "video",
-                "shape": [self.image_size, self.image_size, 3],
-                "names": ["height", "width", "channels"],
-            }
+            feats[f"observation.images.{cam}"] = video_feature(self.image_size, self.image_size)
         return feats

@@ -14,6 +14,8 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from robo.dataset.features import video_feature
+
 
 def synthetic_features(state_dim: int = 4, action_dim: int = 2, cameras: tuple[str, ...] = (),
                        image_size: int = 32) -> dict[str, Any]:
@@ -22,8 +24,7 @@ def synthetic_features(state_dim: int = 4, action_dim: int = 2, cameras: tuple[s
         "action": {"dtype": "float32", "shape": [action_dim], "names": None},
     }
     for cam in cameras:
-        feats[f"observation.images.{cam}"] = {"dtype": "video", "shape": [image_size, image_size, 3],
-                                               "names": ["height", "width", "channels"]}
+        feats[f"observation.images.{cam}"] = video_feature(image_size, image_size)
     return feats
 
 
