@@ -65,41 +65,42 @@ stages:
     outs:
       - ${paths.dataset}
 
-  # One training run per policy preset in params.yaml's `policies` node (bc, act, diffusion,
-  # flow); each lists only its own preset, so tuning one policy retrains only that one.
+  # One training run per policy the pipeline compares (report.policies: bc, act, diffusion, flow),
+  # from its preset in params.yaml's `policies` node. Each lists only its own preset, so tuning
+  # one policy retrains only that one; `-S 'report.policies=[diffusion],[flow]'` sweeps policies.
   train:
-    foreach: ${policies}
+    foreach: ${report.policies}
     do:
       cmd: >-
-        robo train --params params.yaml policy=${key}
-        paths.checkpoint=${paths.checkpoints}/${key}
+        robo train --params params.yaml policy=${item}
+        paths.checkpoint=${paths.checkpoints}/${item}
       deps:
         - ${paths.dataset}
         - robo/policies
         - robo/training
       params:
-        - policies.${key}
+        - policies.${item}
         - train
       outs:
-        - ${paths.checkpoints}/${key}
+        - ${paths.checkpoints}/${item}
       metrics:
-        - ${paths.checkpoints}/${key}_metrics.json:
+        - ${paths.checkpoints}/${item}_metrics.json:
             cache: false
       plots:
-        - ${paths.checkpoints}/${key}_loss.tsv:
+        - ${paths.checkpoints}/${item}_loss.tsv:
             cache: false
             x: step
             y: loss
 
   eval:
-    foreach: ${policies}
+    foreach: ${report.policies}
     do:
       cmd: >-
         robo eval --params params.yaml
-        paths.checkpoint=${paths.checkpoints}/${key}
-        paths.evaluation=${paths.evaluations}/${key}
+        paths.checkpoint=${paths.checkpoints}/${item}
+        paths.evaluation=${paths.evaluations}/${item}
       deps:
-        - ${paths.checkpoints}/${key}
+        - ${paths.checkpoints}/${item}
         - ${paths.dataset}
         - robo/evaluation
         - robo/sim
@@ -107,11 +108,11 @@ stages:
         - eval
         - env
       outs:
-        - ${paths.evaluations}/${key}/rollouts
-        - ${paths.evaluations}/${key}/overlay.png
-        - ${paths.evaluations}/${key}/episodes.jsonl
+        - ${paths.evaluations}/${item}/rollouts
+        - ${paths.evaluations}/${item}/overlay.png
+        - ${paths.evaluations}/${item}/episodes.jsonl
       metrics:
-        - ${paths.evaluations}/${key}/metrics.json:
+        - ${paths.evaluations}/${item}/metrics.json:
             cache: false
 
   report:

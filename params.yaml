@@ -38,6 +38,7 @@ env:
   goal_tolerance: 0.02
   terminate_on_collision: true
   expert_clearance: 0.075
+  expert_approach: 0.06
   expert_seconds:
   - 1.5
   - 2.0
@@ -87,7 +88,7 @@ policy:
   beta_schedule: squaredcos_cap_v2
   beta_start: 0.0001
   beta_end: 0.02
-  prediction_type: epsilon
+  prediction_type: sample
   clip_sample: true
   clip_sample_range: 1.0
 tracking:
@@ -278,7 +279,7 @@ policies:
     beta_schedule: squaredcos_cap_v2
     beta_start: 0.0001
     beta_end: 0.02
-    prediction_type: epsilon
+    prediction_type: sample
     clip_sample: true
     clip_sample_range: 1.0
   flow:

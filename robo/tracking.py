@@ -1,7 +1,8 @@
 """MLflow tracking for stage runs: one run per stage, tagged for provenance.
 
 Default store: a SQLite file at <project>/.robo/mlflow.db with artifacts in
-<project>/.robo/mlartifacts, so it works with no server. `tracking.uri` points at a server;
+<project>/.robo/mlartifacts, so it works with no server. A queued `dvc exp run` works in a
+temporary copy of the project; DVC_ROOT names the real one, so its runs land in the same store. `tracking.uri` points at a server;
 `tracking.enabled=false` turns tracking off. The log_* functions are no-ops without an active run,
 so library code can call them unconditionally.
 """
@@ -27,6 +28,12 @@ def store_uri(root: Path) -> str:
 
 def artifact_root(root: Path) -> str:
     return (root / STORE_DIR / "mlartifacts").resolve().as_uri()
+
+
+def store_root(root: Path) -> Path:
+    """The project whose store a run logs to: DVC's own repository root when DVC runs the stage."""
+    dvc_root = os.environ.get("DVC_ROOT")
+    return Path(dvc_root) if dvc_root and (Path(dvc_root) / ".dvc").is_dir() else root
 
 
 def params_hash(cfg: DictConfig) -> str:
@@ -61,13 +68,17 @@ def _proc_stat(pid: int) -> tuple[int, str, str] | None:
 def run_group() -> str | None:
     """An id shared by every stage run of one `dvc repro`/`dvc exp run` or one `robo -m` sweep.
 
-    ROBO_GROUP wins (set by `robo -m` for its jobs). Under DVC the id is the pid and start
-    time of the ancestor dvc process, which all stages of one invocation share.
+    ROBO_GROUP wins (set by `robo -m` for its jobs). A DVC experiment (queued or not) is
+    grouped by its baseline commit: DVC keeps no id for one `dvc exp run --queue` sweep, and its
+    queue runs each experiment in a process of its own. Under a plain `dvc repro` the id is the
+    pid and start time of the ancestor dvc process, which all stages of one invocation share.
     """
     if os.environ.get("ROBO_GROUP"):
         return os.environ["ROBO_GROUP"]
     if "DVC_STAGE" not in os.environ:
         return None
+    if os.environ.get("DVC_EXP_BASELINE_REV"):
+        return f"dvc-exp-{os.environ['DVC_EXP_BASELINE_REV'][:12]}"
     pid = os.getppid()
     for _ in range(16):
         info = _proc_stat(pid)
@@ -108,13 +119,14 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
     logging.getLogger("alembic").setLevel(logging.WARNING)
     import mlflow
 
-    uri = tcfg.uri or store_uri(root)
+    store = store_root(root)
+    uri = tcfg.uri or store_uri(store)
     if tcfg.uri is None:
-        (root / STORE_DIR).mkdir(parents=True, exist_ok=True)
+        (store / STORE_DIR).mkdir(parents=True, exist_ok=True)
     mlflow.set_tracking_uri(uri)
     if mlflow.get_experiment_by_name(tcfg.experiment) is None:
         mlflow.create_experiment(
-            tcfg.experiment, artifact_location=artifact_root(root) if tcfg.uri is None else None
+            tcfg.experiment, artifact_location=artifact_root(store) if tcfg.uri is None else None
         )
     mlflow.set_experiment(tcfg.experiment)
     used = OmegaConf.masked_copy(cfg, [k for k in params if k in cfg])
@@ -123,7 +135,8 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
         "robo.git_commit": git_commit(root),
         "robo.params_hash": params_hash(used),
     }
-    for env, tag in (("DVC_STAGE", "robo.dvc_stage"), ("DVC_EXP_NAME", "robo.dvc_exp")):
+    for env, tag in (("DVC_STAGE", "robo.dvc_stage"), ("DVC_EXP_NAME", "robo.dvc_exp"),
+                     ("DVC_EXP_BASELINE_REV", "robo.dvc_baseline")):
         if os.environ.get(env):
             tags[tag] = os.environ[env]
     group = run_group()

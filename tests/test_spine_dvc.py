@@ -19,7 +19,7 @@ def test_each_dvc_stage_lists_exactly_the_nodes_its_robo_stage_reads() -> None:
     for name, spec in _stages().items():
         body = spec.get("do", spec)
         stage = importlib.import_module(f"stages.{name}").stage
-        declared = [p.replace("policies.${key}", "policy") for p in body.get("params", [])]
+        declared = [p.replace("policies.${item}", "policy") for p in body.get("params", [])]
         assert sorted(declared) == sorted(stage.params), name
         assert body["cmd"].split()[:3] == ["robo", name, "--params"], name
 

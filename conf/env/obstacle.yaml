@@ -15,4 +15,5 @@ obstacle_radius: 0.03               # post radius (m)
 goal_tolerance: 0.02                # success: hand within this distance of the goal (m)
 terminate_on_collision: true        # touching the post ends the episode as a failure
 expert_clearance: 0.075             # expert: distance of its via point from the post centre (m)
+expert_approach: 0.06              # expert: both sides head straight for the post until this far from it (m)
 expert_seconds: [1.5, 2.0]          # expert: duration of its motion, drawn per episode (s)

@@ -33,6 +33,7 @@ num_train_timesteps: 100    # DDPM steps in training
 beta_schedule: squaredcos_cap_v2  # squaredcos_cap_v2 | linear | scaled_linear
 beta_start: 1.0e-4      # linear schedules only
 beta_end: 0.02          # linear schedules only
-prediction_type: epsilon    # epsilon (predict the noise) | sample (predict the actions)
+prediction_type: sample # sample (predict the actions) | epsilon (predict the noise); on short CPU runs
+                        # sample commits to one mode where epsilon blends them (obstacle: 100% vs 68-94%)
 clip_sample: true       # clip the predicted clean chunk to the normalised range
 clip_sample_range: 1.0  # clip bound

@@ -6,6 +6,7 @@ defaults:
   - _self_
 
 lr: 1.0e-4              # paper lr for long GPU runs
+prediction_type: epsilon    # the paper's choice for long runs
 down_dims: [256, 512, 1024]   # paper widths
 vision:
   channels: [64, 128, 256, 512]  # ResNet-18 stages

@@ -69,49 +69,49 @@ stages:
     wdir: ../..
   train:
     do:
-      cmd: robo train --params pipelines/pick_place/params.yaml policy=${key} paths.checkpoint=${paths.checkpoints}/${key}
+      cmd: robo train --params pipelines/pick_place/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
       deps:
       - ${paths.dataset}
       - robo/policies
       - robo/training
       metrics:
-      - ${paths.checkpoints}/${key}_metrics.json:
+      - ${paths.checkpoints}/${item}_metrics.json:
           cache: false
       outs:
-      - ${paths.checkpoints}/${key}
+      - ${paths.checkpoints}/${item}
       params:
       - pipelines/pick_place/params.yaml:
-        - policies.${key}
+        - policies.${item}
         - train
       plots:
-      - ${paths.checkpoints}/${key}_loss.tsv:
+      - ${paths.checkpoints}/${item}_loss.tsv:
           cache: false
           x: step
           y: loss
       wdir: ../..
-    foreach: ${policies}
+    foreach: ${report.policies}
   eval:
     do:
-      cmd: robo eval --params pipelines/pick_place/params.yaml paths.checkpoint=${paths.checkpoints}/${key}
-        paths.evaluation=${paths.evaluations}/${key}
+      cmd: robo eval --params pipelines/pick_place/params.yaml paths.checkpoint=${paths.checkpoints}/${item}
+        paths.evaluation=${paths.evaluations}/${item}
       deps:
-      - ${paths.checkpoints}/${key}
+      - ${paths.checkpoints}/${item}
       - ${paths.dataset}
       - robo/evaluation
       - robo/sim
       metrics:
-      - ${paths.evaluations}/${key}/metrics.json:
+      - ${paths.evaluations}/${item}/metrics.json:
           cache: false
       outs:
-      - ${paths.evaluations}/${key}/rollouts
-      - ${paths.evaluations}/${key}/overlay.png
-      - ${paths.evaluations}/${key}/episodes.jsonl
+      - ${paths.evaluations}/${item}/rollouts
+      - ${paths.evaluations}/${item}/overlay.png
+      - ${paths.evaluations}/${item}/episodes.jsonl
       params:
       - pipelines/pick_place/params.yaml:
         - eval
         - env
       wdir: ../..
-    foreach: ${policies}
+    foreach: ${report.policies}
   report:
     cmd: robo report --params pipelines/pick_place/params.yaml
     deps:

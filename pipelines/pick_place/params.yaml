@@ -84,7 +84,7 @@ policy:
   beta_schedule: squaredcos_cap_v2
   beta_start: 0.0001
   beta_end: 0.02
-  prediction_type: epsilon
+  prediction_type: sample
   clip_sample: true
   clip_sample_range: 1.0
 tracking:
@@ -137,7 +137,7 @@ train:
   strategy: auto
   num_nodes: 1
   num_workers: 0
-  threads: 1
+  threads: null
   resume: false
   stop_after: null
   save_every: 500
@@ -175,9 +175,9 @@ policies:
       ACTION: min_max
     vision:
       channels:
+      - 16
       - 32
       - 64
-      - 128
       blocks: 1
       norm: group
       maxpool: true
@@ -208,9 +208,9 @@ policies:
       ACTION: mean_std
     vision:
       channels:
+      - 16
       - 32
       - 64
-      - 128
       blocks: 1
       norm: group
       maxpool: true
@@ -247,9 +247,9 @@ policies:
       ACTION: min_max
     vision:
       channels:
+      - 16
       - 32
       - 64
-      - 128
       blocks: 1
       norm: group
       maxpool: true
@@ -275,7 +275,7 @@ policies:
     beta_schedule: squaredcos_cap_v2
     beta_start: 0.0001
     beta_end: 0.02
-    prediction_type: epsilon
+    prediction_type: sample
     clip_sample: true
     clip_sample_range: 1.0
   flow:
@@ -290,9 +290,9 @@ policies:
       ACTION: min_max
     vision:
       channels:
+      - 16
       - 32
       - 64
-      - 128
       blocks: 1
       norm: group
       maxpool: true

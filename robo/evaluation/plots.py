@@ -23,14 +23,16 @@ def overlay_png(path: Path, env_cfg: Any, demos: Sequence[np.ndarray], rollouts:
     gx, gy = env_cfg.goal_center
     ax.add_patch(Circle((gx, gy), env_cfg.goal_tolerance, color="#2f9e44", alpha=0.5, label="goal"))
     for i, demo in enumerate(demos):
-        ax.plot(demo[:, 0], demo[:, 1], color="0.55", lw=0.8, alpha=0.6, label="expert" if i == 0 else None)
+        # Wide and pale underneath, so the demonstrations show where rollouts retrace them.
+        ax.plot(demo[:, 0], demo[:, 1], color="0.45", lw=3.0, alpha=0.3, solid_capstyle="round",
+                label="expert" if i == 0 else None)
     for flag, colour, label in ((True, "#1c7ed6", "policy: success"), (False, "#e8590c", "policy: failure")):
         first = True
         for r in rollouts:
             if bool(r["success"]) != flag or not r["hand_path"]:
                 continue
             p = np.asarray(r["hand_path"])
-            ax.plot(p[:, 0], p[:, 1], color=colour, lw=1.3, alpha=0.9, label=label if first else None)
+            ax.plot(p[:, 0], p[:, 1], color=colour, lw=1.0, alpha=0.9, label=label if first else None)
             first = False
     ax.plot(0, 0, "ks", ms=6, label="arm base")
     ax.set_aspect("equal")

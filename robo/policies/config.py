@@ -127,7 +127,7 @@ class DiffusionConfig(UNetPolicyConfig):
     beta_schedule: str = "squaredcos_cap_v2"  # squaredcos_cap_v2 | linear | scaled_linear
     beta_start: float = 1e-4
     beta_end: float = 0.02
-    prediction_type: str = "epsilon"  # epsilon | sample
+    prediction_type: str = "sample"  # sample | epsilon
     clip_sample: bool = True
     clip_sample_range: float = 1.0
 

@@ -27,6 +27,7 @@ class ObstacleEnvConfig:
     goal_tolerance: float = 0.02
     terminate_on_collision: bool = True
     expert_clearance: float = 0.075
+    expert_approach: float = 0.06
     expert_seconds: list[float] = field(default_factory=lambda: [1.5, 2.0])
 
 

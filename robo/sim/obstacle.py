@@ -2,7 +2,10 @@
 
 The scripted expert goes left or right of the post at random (50/50, independent of the start),
 so the two modes of the demonstrations are mirror images; their mean, in joint space, runs
-through the post. That is the point of the task: a policy regressing the mean action collides.
+through the post. Both sides head straight for the post first and branch only
+`expert_approach` before it, so until then the observed state does not tell them apart. That is
+the point of the task: a policy regressing the mean action meets the branch with both modes
+equally likely, averages them and collides; a generative policy picks one.
 
 Layout (top view, metres): base at the origin, start region around (0, 0.08), post at
 (0, 0.17), goal around (0, 0.25). The links ride above the post; only the stylus under the
@@ -81,6 +84,26 @@ def min_jerk(tau: np.ndarray) -> np.ndarray:
     return tau**3 * (10 - 15 * tau + 6 * tau**2)
 
 
+def catmull_rom(points: np.ndarray, per_segment: int = 64) -> np.ndarray:
+    """Dense C1 curve through `points` (uniform Catmull-Rom, ends extended straight)."""
+    p = np.concatenate([2 * points[:1] - points[1:2], points, 2 * points[-1:] - points[-2:-1]])
+    u = np.linspace(0.0, 1.0, per_segment, endpoint=False)[:, None]
+    out = []
+    for i in range(1, len(p) - 2):
+        p0, p1, p2, p3 = p[i - 1], p[i], p[i + 1], p[i + 2]
+        m1, m2 = (p2 - p0) / 2, (p3 - p1) / 2
+        out.append((2 * u**3 - 3 * u**2 + 1) * p1 + (u**3 - 2 * u**2 + u) * m1
+                   + (-2 * u**3 + 3 * u**2) * p2 + (u**3 - u**2) * m2)
+    return np.concatenate(out + [points[-1:]])
+
+
+def along_path(path: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points at fractions `s` of the arc length of the polyline `path`."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    target = np.clip(s, 0.0, 1.0) * arc[-1]
+    return np.stack([np.interp(target, arc, path[:, k]) for k in range(path.shape[1])], axis=1)
+
+
 class ObstacleEnv(MujocoTask):
     joints = ("shoulder", "elbow")
     robot_type = "sim_obstacle"
@@ -146,7 +169,7 @@ class ObstacleEnv(MujocoTask):
 
 
 class ObstacleExpert:
-    """Goes round the post on a side drawn 50/50, along a smooth curve through a via point."""
+    """Goes round the post on a side drawn 50/50: straight at it, then round a via point beside it."""
 
     def __init__(self, env: ObstacleEnv):
         self.env = env
@@ -169,13 +192,17 @@ class ObstacleExpert:
         # Via point beside the post, perpendicular to start→goal. "left" is the -x side: the left
         # hand of someone standing at the base and facing the goal (+y).
         d = goal - start
-        normal = np.array([d[1], -d[0]]) / np.linalg.norm(d)  # points to +x for d along +y
+        along = d / np.linalg.norm(d)
+        normal = np.array([along[1], -along[0]])  # points to +x for d along +y
         sign = -1.0 if side == "left" else 1.0
-        via = np.asarray(c.obstacle_center) + sign * c.expert_clearance * normal
-        ctrl = 2 * via - 0.5 * (start + goal)  # quadratic Bézier through `via` at its middle
+        post = np.asarray(c.obstacle_center)
+        via = post + sign * c.expert_clearance * normal
+        # Both sides share the path up to the approach point straight before the post, so the
+        # observed state does not tell the sides apart until then: the branch is a real choice.
+        approach = start + (float((post - start) @ along) - c.expert_approach) * along
+        path = catmull_rom(np.stack([start, approach, via, goal]))
         n = max(int(round(seconds * env.fps)), 2)
-        s = min_jerk(np.arange(1, n + 1) / n)[:, None]
-        path = (1 - s) ** 2 * start + 2 * (1 - s) * s * ctrl + s**2 * goal
+        path = along_path(path, min_jerk(np.arange(1, n + 1) / n))
         self._plan = np.stack([inverse_kinematics(p) for p in path]).astype(np.float32)
         self._t = 0
         self.metadata = {"expert_side": side, "expert_seconds": round(seconds, 4),

@@ -106,3 +106,44 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
     rerun = _dvc(repo, "repro", "dvc.yaml").stdout
     ran = set(re.findall(r"Running stage '([^']+)'", rerun))
     assert ran == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "report"}, rerun[-2000:]
+
+
+def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> None:
+    """`dvc exp run --queue` with a policy x seed sweep, `dvc queue start -j 2`, `dvc exp show`."""
+    import time
+
+    from mlflow.tracking import MlflowClient
+
+    tiny = [a for o in TINY for a in ("-S", o)]
+    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "report.policies=[bc],[flow]", "-S", "train.seed=1,2")
+    _dvc(repo, "queue", "start", "-j", "2")
+    deadline = time.monotonic() + 900
+    while time.monotonic() < deadline:
+        status = _dvc(repo, "queue", "status").stdout
+        if not re.search(r"\b(Queued|Running)\b", status):
+            break
+        time.sleep(5)
+    assert "Failed" not in status and status.count("Success") == 4, status
+    rows = json.loads(_dvc(repo, "exp", "show", "--json").stdout)
+    exps = [e for row in rows for e in (row.get("experiments") or [])]
+    found = {}
+    for exp in exps:
+        data = exp["revs"][0]["data"]
+        seed = data["params"]["params.yaml"]["data"]["train"]["seed"]
+        policies = data["params"]["params.yaml"]["data"]["report"]["policies"]
+        metrics = data["metrics"]
+        assert len(policies) == 1, policies
+        success = metrics[f"reports/eval/{policies[0]}/metrics.json"]["data"]["success_rate"]
+        found[(policies[0], seed)] = success
+    # seeds other than the repro's 0, so DVC's run cache cannot stand in for any training
+    assert set(found) == {("bc", 1), ("bc", 2), ("flow", 1), ("flow", 2)}, found
+    # The queue ran in temporary copies; their MLflow runs are in the project's own store.
+    client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id],
+                              "tags.`robo.dvc_exp` != ''")
+    trains = [r for r in runs if r.data.tags.get("robo.stage") == "train"]
+    assert {(r.data.tags["robo.dvc_stage"], r.data.params["train.seed"]) for r in trains} >= {
+        ("train@bc", "1"), ("train@bc", "2"), ("train@flow", "1"), ("train@flow", "2")}
+    assert len({r.data.tags["robo.dvc_exp"] for r in trains}) == 4
+    groups = {r.data.tags["robo.group"] for r in runs}
+    assert len(groups) == 1 and groups.pop().startswith("dvc-exp-")

@@ -69,6 +69,33 @@ def test_recorded_sides_are_balanced_within_40_60_percent():
         assert abs(left - n / 2) <= 0.5
 
 
+def test_obstacle_sides_share_the_path_until_the_approach_point():
+    """Left and right take the same way towards the post and part only near it (mirror images)."""
+    cfg = ObstacleEnvConfig()
+    env = make_env(cfg)
+    hands = {}
+    for side in ("left", "right"):
+        obs, info = env.reset(seed=5)
+        ex = env.expert()
+        ex.reset(obs, info, np.random.default_rng(0), mode=side)
+        hand = [obs["observation.state"][2:4]]
+        for _ in range(env.max_steps):
+            obs, _, terminated, truncated, info = env.step(ex.act(obs))
+            hand.append(obs["observation.state"][2:4])
+            if terminated or truncated:
+                break
+        assert info["is_success"], side
+        hands[side] = np.array(hand)
+    n = min(len(hands["left"]), len(hands["right"]))
+    left, right = hands["left"][:n], hands["right"][:n]
+    before = left[:, 1] < cfg.obstacle_center[1] - cfg.expert_approach
+    gap = np.linalg.norm(left - right, axis=1)
+    assert before.sum() >= 10 and gap[before].max() < 0.015, gap[before].max()
+    beside = np.abs(left[:, 1] - cfg.obstacle_center[1]) < 0.01
+    assert beside.any() and gap[beside].min() > 0.1  # one passes each side of the post
+    assert left[beside, 0].max() < cfg.obstacle_center[0] < right[beside, 0].min()
+
+
 def test_obstacle_expert_side_is_independent_of_the_start():
     env = make_env(ObstacleEnvConfig())
     obs, info = env.reset(seed=3)
