@@ -141,7 +141,7 @@ train:
   strategy: auto
   num_nodes: 1
   num_workers: 0
-  threads: 1
+  threads: null
   resume: false
   stop_after: null
   save_every: 500

@@ -12,7 +12,6 @@ record:
 train:
   steps: 3000
   batch_size: 32
-  threads: null         # DVC runs one stage at a time: training may use every core
 eval:
   episodes: 30
 # Half-width camera encoders ([16, 32, 64] instead of [32, 64, 128]): diffusion's step on two

@@ -15,7 +15,8 @@ devices: auto           # auto | N | "0,1"
 strategy: auto          # auto | ddp (several GPUs or nodes; the same config scales out)
 num_nodes: 1            # nodes for DDP
 num_workers: 0          # data-loader worker processes (0: load in the training process)
-threads: 1              # torch CPU threads; 1 never oversubscribes a shared box; null: all cores
+threads: null           # torch CPU threads; null: every core (DVC runs one stage at a time); 1 for
+                        # jobs run side by side (dvc queue start -j 2): they oversubscribe otherwise
 resume: false           # continue from the checkpoint at paths.checkpoint
 stop_after: null        # stop (with a checkpoint) after this step, e.g. for a time-limited job
 save_every: 500         # checkpoint every N steps and at the end

@@ -24,10 +24,11 @@ class TrainConfig:
     strategy: str = "auto"  # auto | ddp | ddp_find_unused_parameters_true ...
     num_nodes: int = 1
     num_workers: int = 0  # data-loader worker processes
-    # torch CPU threads of the training process. 1: stages and sweep jobs sharing a small machine
-    # never oversubscribe it (2 threads on a busy 2-core box can be 10-100x slower); null: torch's
-    # default (all cores) for a dedicated machine
-    threads: Optional[int] = 1
+    # torch CPU threads of the training process. None: torch's default (every core), right when
+    # one stage runs at a time (dvc repro: ACT trains 1.45x faster on 2 cores than with 1 thread).
+    # 1 for jobs run side by side: two 2-thread ACT jobs on 2 cores took 2.3x as long as two
+    # 1-thread ones.
+    threads: Optional[int] = None
     resume: bool = False  # continue from the checkpoint at paths.checkpoint
     stop_after: Optional[int] = None  # stop (with a checkpoint) after this step; resume later
     save_every: int = 500  # checkpoint every N steps (and at the end)
