@@ -72,6 +72,23 @@ def test_default_store_is_sqlite_inside_project(project: Path) -> None:
     assert cfg.tracking.uri is None and cfg.tracking.enabled
 
 
+def test_dvc_experiment_runs_log_to_the_real_project_and_group_by_baseline(tmp_path: Path, monkeypatch) -> None:
+    """A queued experiment runs in a temporary copy; DVC_ROOT names the project that owns it."""
+    real, copy = tmp_path / "real", tmp_path / "real" / ".dvc" / "tmp" / "exps" / "x1"
+    (real / ".dvc").mkdir(parents=True)
+    copy.mkdir(parents=True)
+    monkeypatch.delenv("ROBO_GROUP", raising=False)
+    monkeypatch.setenv("DVC_STAGE", "train@bc")
+    monkeypatch.setenv("DVC_ROOT", str(real))
+    monkeypatch.setenv("DVC_EXP_BASELINE_REV", "0123456789abcdef0123")
+    assert tracking.store_root(copy) == real
+    assert tracking.run_group() == "dvc-exp-0123456789ab"
+    monkeypatch.setenv("ROBO_GROUP", "mine")
+    assert tracking.run_group() == "mine"
+    monkeypatch.setenv("DVC_ROOT", str(tmp_path / "not-a-dvc-project"))
+    assert tracking.store_root(copy) == copy
+
+
 def test_tracking_disabled_is_silent(project: Path) -> None:
     cfg = validate(compose(["tracking=off"], root=project))
     stage = Stage("quiet", "no tracking", params=[])
