@@ -35,7 +35,10 @@ def test_paths_are_never_written_twice() -> None:
 def test_pick_place_pipeline_is_generated_from_the_default_one() -> None:
     from robo.config.pipelines import render
 
-    assert (ROOT / "pipelines" / "pick_place" / "dvc.yaml").read_text() == render(ROOT, "pick_place")
+    text = render(ROOT, "pick_place")
+    assert (ROOT / "pipelines" / "pick_place" / "dvc.yaml").read_text() == text
+    # eval draws the overlay picture for obstacle only: the pick_place DAG must not expect one
+    assert "overlay.png" not in text and "episodes.jsonl" in text
 
 
 def test_pick_place_params_are_fresh(tmp_path: Path) -> None:

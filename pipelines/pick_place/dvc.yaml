@@ -104,7 +104,6 @@ stages:
           cache: false
       outs:
       - ${paths.evaluations}/${item}/rollouts
-      - ${paths.evaluations}/${item}/overlay.png
       - ${paths.evaluations}/${item}/episodes.jsonl
       params:
       - pipelines/pick_place/params.yaml:

@@ -13,7 +13,11 @@ from typing import Any
 import yaml
 
 
-def derive(default: dict[str, Any], name: str) -> dict[str, Any]:
+# Outputs only some tasks write: eval draws the top-view overlay for `obstacle` alone.
+TASK_OUTS = {"overlay.png": {"obstacle"}}
+
+
+def derive(default: dict[str, Any], name: str, env: str | None = None) -> dict[str, Any]:
     params = f"pipelines/{name}/params.yaml"
     out: dict[str, Any] = {"stages": {}}
     for stage, spec in default["stages"].items():
@@ -23,13 +27,22 @@ def derive(default: dict[str, Any], name: str) -> dict[str, Any]:
         body["cmd"] = body["cmd"].replace("--params params.yaml", f"--params {params}")
         if "params" in body:
             body["params"] = [{params: body["params"]}]
+        if env is not None and "outs" in body:
+            body["outs"] = [o for o in body["outs"]
+                            if all(env in tasks for f, tasks in TASK_OUTS.items() if _path(o).endswith(f))]
         out["stages"][stage] = spec
     return out
 
 
+def _path(out: Any) -> str:
+    return out if isinstance(out, str) else next(iter(out))
+
+
 def render(root: Path, name: str) -> str:
     default = yaml.safe_load((root / "dvc.yaml").read_text())
+    params = root / "pipelines" / name / "params.yaml"
+    env = (yaml.safe_load(params.read_text()) or {}).get("env", {}).get("name") if params.is_file() else None
     header = (f"# Generated from the top-level dvc.yaml by `robo pipeline {name}`; do not edit by hand.\n"
               f"# Parameters: pipelines/{name}/params.yaml (`robo compose +experiment={name}_cpu "
               f"-o pipelines/{name}/params.yaml`).\n")
-    return header + yaml.safe_dump(derive(default, name), sort_keys=False, width=100)
+    return header + yaml.safe_dump(derive(default, name, env), sort_keys=False, width=100)
