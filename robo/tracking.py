@@ -2,8 +2,8 @@
 
 Default store: a SQLite file at <project>/.robo/mlflow.db with artifacts in
 <project>/.robo/mlartifacts, so it works with no server. A queued `dvc exp run` works in a
-temporary copy of the project; DVC_ROOT names the real one, so its runs land in the same store. `tracking.uri` points at a server;
-`tracking.enabled=false` turns tracking off. The log_* functions are no-ops without an active run,
+temporary copy of the project; DVC_ROOT names the real one, so its runs land in the same store.
+`tracking.uri` points at a server; `tracking.enabled=false` turns tracking off. The log_* functions are no-ops without an active run,
 so library code can call them unconditionally.
 """
 

@@ -28,20 +28,24 @@ def derive(default: dict[str, Any], name: str, env: str | None = None) -> dict[s
         if "params" in body:
             body["params"] = [{params: body["params"]}]
         if env is not None and "outs" in body:
-            body["outs"] = [o for o in body["outs"]
-                            if all(env in tasks for f, tasks in TASK_OUTS.items() if _path(o).endswith(f))]
+            body["outs"] = [o for o in body["outs"] if _written_by(o, env)]
         out["stages"][stage] = spec
     return out
 
 
-def _path(out: Any) -> str:
-    return out if isinstance(out, str) else next(iter(out))
+def _written_by(out: str | dict, env: str) -> bool:
+    """Whether a task writes this output: everything but the TASK_OUTS of other tasks."""
+    path = out if isinstance(out, str) else next(iter(out))
+    tasks = TASK_OUTS.get(Path(path).name)
+    return tasks is None or env in tasks
 
 
 def render(root: Path, name: str) -> str:
     default = yaml.safe_load((root / "dvc.yaml").read_text())
     params = root / "pipelines" / name / "params.yaml"
-    env = (yaml.safe_load(params.read_text()) or {}).get("env", {}).get("name") if params.is_file() else None
+    env = None
+    if params.is_file():
+        env = (yaml.safe_load(params.read_text()) or {}).get("env", {}).get("name")
     header = (f"# Generated from the top-level dvc.yaml by `robo pipeline {name}`; do not edit by hand.\n"
               f"# Parameters: pipelines/{name}/params.yaml (`robo compose +experiment={name}_cpu "
               f"-o pipelines/{name}/params.yaml`).\n")
