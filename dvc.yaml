@@ -6,8 +6,8 @@ stages:
   calibrate:
     cmd: robo calibrate --params params.yaml
     deps:
-      - robo/robots
-      - robo/sim
+      - robo/robot
+      - robo/env
     params:
       - env
       - robot
@@ -19,8 +19,8 @@ stages:
     cmd: robo record --params params.yaml
     deps:
       - ${paths.calibration}
-      - robo/sim
-      - robo/robots
+      - robo/env
+      - robo/robot
       - robo/dataset
     params:
       - env
@@ -76,8 +76,8 @@ stages:
         paths.checkpoint=${paths.checkpoints}/${item}
       deps:
         - ${paths.dataset}
-        - robo/policies
-        - robo/training
+        - robo/policy
+        - robo/train
       params:
         - policies.${item}
         - train
@@ -102,8 +102,8 @@ stages:
       deps:
         - ${paths.checkpoints}/${item}
         - ${paths.dataset}
-        - robo/evaluation
-        - robo/sim
+        - robo/eval
+        - robo/env
       params:
         - eval
         - env
@@ -119,7 +119,7 @@ stages:
     cmd: robo report --params params.yaml
     deps:
       - ${paths.evaluations}
-      - robo/evaluation/report.py
+      - robo/eval/report.py
     params:
       - report
     outs:

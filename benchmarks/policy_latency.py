@@ -18,8 +18,8 @@ import time
 import numpy as np
 import torch
 
-from robo.policies import make_policy
-from robo.policies.config import POLICY_SCHEMAS
+from robo.policy import make_policy
+from robo.policy.config import POLICY_SCHEMAS
 
 GOALS_MS = {"diffusion": 30.0, "flow": 30.0, "act": 10.0}
 

@@ -17,14 +17,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-import robo.sim  # noqa: E402,F401
+import robo.env  # noqa: E402,F401
 
 
 def main() -> None:
-    from robo.sim import make_env
-    from robo.sim.config import ObstacleEnvConfig, PickPlaceEnvConfig
-    from robo.sim.record import episode_seed
-    from robo.sim.teleop import ScriptedTeleop
+    from robo.env import make_env
+    from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
+    from robo.env.record import episode_seed
+    from robo.env.teleop import ScriptedTeleop
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=100)

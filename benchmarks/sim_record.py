@@ -21,14 +21,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import robo.sim  # noqa: E402,F401  (sets MUJOCO_GL before mujoco loads)
+import robo.env  # noqa: E402,F401  (sets MUJOCO_GL before mujoco loads)
 
 
 def one_run(episodes: int, codec: str, work: Path, profile: bool) -> tuple[float, dict]:
     from robo.config.compose import compose
     from robo.config.validate import validate
-    from robo.robots.calibrate import calibrate
-    from robo.sim.record import record
+    from robo.robot.calibrate import calibrate
+    from robo.env.record import record
 
     cal, raw = work / "cal", work / "raw"
     over = ["env=pick_place", f"paths.calibration={cal}", f"paths.raw_dataset={raw}",

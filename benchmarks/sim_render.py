@@ -19,8 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import robo.sim  # noqa: E402  (sets MUJOCO_GL=egl before mujoco loads)
-from robo.sim import render as rd  # noqa: E402
+import robo.env  # noqa: E402  (sets MUJOCO_GL=egl before mujoco loads)
+from robo.env import render as rd  # noqa: E402
 
 
 
@@ -41,9 +41,9 @@ def ablations() -> dict[str, str]:
 def make(task: str, variant: str, visual: str | None):
     """The task env with cameras: `default` is MuJoCo's defaults (and shadow-casting lights);
     otherwise `visual` replaces the tuned <visual> block (None: tuned as is)."""
-    from robo.sim.config import ObstacleEnvConfig, PickPlaceEnvConfig
-    from robo.sim.obstacle import ObstacleEnv
-    from robo.sim.pick_place import PickPlaceEnv
+    from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
+    from robo.env.obstacle import ObstacleEnv
+    from robo.env.pick_place import PickPlaceEnv
 
     cls = ObstacleEnv if task == "obstacle" else PickPlaceEnv
     cfg = ObstacleEnvConfig(cameras=["top"]) if task == "obstacle" else PickPlaceEnvConfig()

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import torch
 
-from robo.policies.config import POLICY_SCHEMAS
-from robo.training.config import TrainConfig
-from robo.training.data import read_meta, windowed_dataset
-from robo.training.synthetic import write_dataset
-from robo.training.trainer import fit
+from robo.policy.config import POLICY_SCHEMAS
+from robo.train.config import TrainConfig
+from robo.train.data import read_meta, windowed_dataset
+from robo.train.synthetic import write_dataset
+from robo.train.trainer import fit
 
 
 def main() -> None:

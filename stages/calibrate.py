@@ -16,6 +16,6 @@ stage = Stage(
 
 @stage.run
 def run(cfg) -> dict:
-    from robo.robots.calibrate import calibrate
+    from robo.robot.calibrate import calibrate
 
     return calibrate(cfg)

@@ -18,6 +18,6 @@ stage = Stage(
 
 @stage.run
 def run(cfg):
-    from robo.evaluation.evaluate import evaluate
+    from robo.eval.evaluate import evaluate
 
     return evaluate(cfg)

@@ -19,6 +19,6 @@ stage = Stage(
 
 @stage.run
 def run(cfg) -> dict:
-    from robo.sim.record import record
+    from robo.env.record import record
 
     return record(cfg)

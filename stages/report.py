@@ -16,6 +16,6 @@ stage = Stage(
 
 @stage.run
 def run(cfg):
-    from robo.evaluation.report import write_report
+    from robo.eval.report import write_report
 
     return write_report(cfg)

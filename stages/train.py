@@ -18,6 +18,6 @@ stage = Stage(
 
 @stage.run
 def run(cfg) -> dict:
-    from robo.training.trainer import train_stage
+    from robo.train.trainer import train_stage
 
     return train_stage(cfg)

@@ -18,8 +18,8 @@ stage = Stage(
 def _motor_specs(cfg) -> dict | None:
     """(mid, ticks_per_unit) per motor from the task's robot description, if the sim is there."""
     try:
-        from robo.robots.sim import motor_specs
-        from robo.sim import make_env
+        from robo.robot.sim import motor_specs
+        from robo.env import make_env
     except ImportError:
         return None
     env = make_env(cfg.env)

@@ -4,8 +4,8 @@ stages:
   calibrate:
     cmd: robo calibrate --params pipelines/pick_place/params.yaml
     deps:
-    - robo/robots
-    - robo/sim
+    - robo/robot
+    - robo/env
     outs:
     - ${paths.calibration}
     params:
@@ -18,8 +18,8 @@ stages:
     cmd: robo record --params pipelines/pick_place/params.yaml
     deps:
     - ${paths.calibration}
-    - robo/sim
-    - robo/robots
+    - robo/env
+    - robo/robot
     - robo/dataset
     outs:
     - ${paths.raw_dataset}
@@ -72,8 +72,8 @@ stages:
       cmd: robo train --params pipelines/pick_place/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
       deps:
       - ${paths.dataset}
-      - robo/policies
-      - robo/training
+      - robo/policy
+      - robo/train
       metrics:
       - ${paths.checkpoints}/${item}_metrics.json:
           cache: false
@@ -97,8 +97,8 @@ stages:
       deps:
       - ${paths.checkpoints}/${item}
       - ${paths.dataset}
-      - robo/evaluation
-      - robo/sim
+      - robo/eval
+      - robo/env
       metrics:
       - ${paths.evaluations}/${item}/metrics.json:
           cache: false
@@ -115,7 +115,7 @@ stages:
     cmd: robo report --params pipelines/pick_place/params.yaml
     deps:
     - ${paths.evaluations}
-    - robo/evaluation/report.py
+    - robo/eval/report.py
     metrics:
     - ${paths.report}/metrics.json:
         cache: false

@@ -281,7 +281,7 @@ def _limit_columns(features: dict, calibration: dict) -> dict:
 def calibration_limits(doc: dict, specs: dict | None = None, margin: float = 0.0) -> dict:
     """Joint limits per motor from a calibration JSON ({"motors": {name: {id, drive_mode,
     homing_offset, range_min, range_max}}}, homed ticks). `specs` maps a motor to (mid,
-    ticks_per_unit) from the robot description (robo.robots.motors); default (0, 4096/2π).
+    ticks_per_unit) from the robot description (robo.robot.motors); default (0, 4096/2π).
     value = mid + sign * (homed - 2047) / ticks_per_unit; `margin` widens by a range fraction."""
     motors = doc.get("motors")
     if not isinstance(motors, dict):

@@ -1,0 +1,254 @@
+"""`pick_place`: an SO-100-like arm (5 joints and a parallel gripper) puts a cube in a bin.
+
+The arm is built from MJCF primitives with SO-100 proportions: base pan, shoulder lift, elbow
+flex, wrist flex, wrist roll and a gripper whose two fingers slide together (one servo, the
+second finger follows through an equality constraint). At zero the upper arm is vertical, the
+forearm points forward (+x) and the tool points down. Servos hold the links against gravity
+(`gravcomp`), as stiff position-controlled servos do.
+
+The scripted expert plans a top-down grasp: Cartesian keyframes (above the cube, at the cube,
+lift, above the bin, lower, release), interpolated with a minimum-jerk profile and turned into
+absolute joint targets by Jacobian IK at every control step.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from robo.env.base import MujocoTask
+from robo.env.ik import SiteIK, rot_z
+from robo.env.obstacle import min_jerk
+from robo.env.render import visual_block
+
+ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
+GRIP_OPEN = 0.032  # finger stroke when open (m, each side)
+GRIP_CLOSED = 0.0  # target when closing: the force limit, not the position, sets the squeeze
+BIN_HALF = 0.05  # bin outer half width
+BIN_WALL = 0.004
+BIN_HEIGHT = 0.035
+BIN_FLOOR = 0.004
+IK_STRIDE = 3  # the expert solves IK on every third control step
+
+XML = """
+<mujoco model="pick_place">
+  <compiler angle="radian"/>
+  <option integrator="implicitfast" cone="elliptic" impratio="5"/>
+  {visual}
+  <default>
+    <joint armature="0.005" damping="0.05" limited="true" solreflimit="0.004 1"/>
+    <geom contype="0" conaffinity="0" density="600"/>
+    <default class="solid">
+      <geom contype="1" conaffinity="1" condim="4" friction="1.2 0.02 0.001"
+            solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    </default>
+  </default>
+  <worldbody>
+    <light pos="0.1 0 1.2" dir="0 0 -1" directional="true" castshadow="false" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
+    <geom name="table" class="solid" type="plane" size="0.5 0.5 0.5" rgba="0.8 0.78 0.74 1"/>
+    <camera name="top" pos="0.13 -0.04 0.62" xyaxes="1 0 0 0 1 0" fovy="42"/>
+    <body name="bin" pos="0.1 -0.16 0">
+      <geom class="solid" type="box" size="{bh} {bh} {bf}" pos="0 0 {bf}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="-{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 {bx} {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 -{bx} {bz}" rgba="0.25 0.45 0.75 1"/>
+    </body>
+    <body name="cube" pos="0.18 0 {ch}">
+      <freejoint name="cube"/>
+      <geom name="cube" class="solid" type="box" size="{ch} {ch} {ch}" mass="0.03" rgba="0.9 0.2 0.15 1"/>
+    </body>
+    <geom name="base" type="cylinder" size="0.04 0.025" pos="0 0 0.025" rgba="0.15 0.15 0.17 1"/>
+    <body name="turret" pos="0 0 0.05" gravcomp="1">
+      <joint name="shoulder_pan" axis="0 0 1" range="-2.0 2.0"/>
+      <geom type="cylinder" size="0.03 0.02" pos="0 0 0.02" rgba="0.95 0.95 0.95 1"/>
+      <body name="upper_arm" pos="0 0 0.04" gravcomp="1">
+        <joint name="shoulder_lift" axis="0 1 0" range="-1.6 1.6"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.13" size="0.016" rgba="0.95 0.95 0.95 1"/>
+        <body name="forearm" pos="0 0 0.13" gravcomp="1">
+          <joint name="elbow_flex" axis="0 1 0" range="-2.2 2.2"/>
+          <geom type="capsule" fromto="0 0 0 0.14 0 0" size="0.014" rgba="0.95 0.95 0.95 1"/>
+          <body name="wrist" pos="0.14 0 0" gravcomp="1">
+            <joint name="wrist_flex" axis="0 1 0" range="-2.0 2.0"/>
+            <geom type="capsule" fromto="0 0 0 0 0 -0.03" size="0.013" rgba="0.2 0.2 0.22 1"/>
+            <body name="hand" pos="0 0 -0.035" gravcomp="1">
+              <joint name="wrist_roll" axis="0 0 1" range="-2.8 2.8"/>
+              <geom type="box" size="0.014 0.048 0.008" pos="0 0 -0.008" rgba="0.95 0.95 0.95 1"/>
+              <camera name="wrist" pos="0.03 0 -0.012" xyaxes="0 -1 0 1 0 0" fovy="75"/>
+              <site name="grip" pos="0 0 -0.065"/>
+              <body name="finger_l" pos="0 0 -0.033" gravcomp="1">
+                <joint name="gripper" type="slide" axis="0 1 0" range="0 0.035"/>
+                <geom name="finger_l" class="solid" type="box" size="0.011 0.004 0.022"
+                      pos="0 0.004 -0.022" rgba="0.2 0.2 0.22 1" friction="1.5 0.02 0.001"/>
+              </body>
+              <body name="finger_r" pos="0 0 -0.033" gravcomp="1">
+                <joint name="finger_r" type="slide" axis="0 -1 0" range="0 0.035"/>
+                <geom name="finger_r" class="solid" type="box" size="0.011 0.004 0.022"
+                      pos="0 -0.004 -0.022" rgba="0.2 0.2 0.22 1" friction="1.5 0.02 0.001"/>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <contact>
+    <exclude body1="finger_l" body2="finger_r"/>
+  </contact>
+  <equality>
+    <joint joint1="finger_r" joint2="gripper" polycoef="0 1 0 0 0" solref="0.005 1"/>
+  </equality>
+  <actuator>
+    <position name="shoulder_pan" joint="shoulder_pan" kp="20" dampratio="1" ctrlrange="-2.0 2.0"/>
+    <position name="shoulder_lift" joint="shoulder_lift" kp="40" dampratio="1" ctrlrange="-1.6 1.6"/>
+    <position name="elbow_flex" joint="elbow_flex" kp="30" dampratio="1" ctrlrange="-2.2 2.2"/>
+    <position name="wrist_flex" joint="wrist_flex" kp="12" dampratio="1" ctrlrange="-2.0 2.0"/>
+    <position name="wrist_roll" joint="wrist_roll" kp="6" dampratio="1" ctrlrange="-2.8 2.8"/>
+    <position name="gripper" joint="gripper" kp="300" dampratio="1" ctrlrange="0 0.035"
+              forcelimited="true" forcerange="-5 5"/>
+  </actuator>
+</mujoco>
+"""
+
+
+class PickPlaceEnv(MujocoTask):
+    joints = ARM + ("gripper",)
+    robot_type = "sim_so100"
+
+    def build_xml(self, fast_visual: bool = True) -> str:
+        h = BIN_HALF
+        return XML.format(
+            visual=visual_block(self.cfg.image_size, fast_visual), ch=self.cfg.cube_size / 2,
+            bh=h, bw=BIN_WALL / 2, bz=BIN_HEIGHT / 2, bf=BIN_FLOOR / 2, bx=h - BIN_WALL / 2,
+        )
+
+    def __init__(self, cfg, fast_visual: bool = True):
+        super().__init__(cfg, fast_visual)
+        m = self.model
+        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
+        self._cube_body = name(mujoco.mjtObj.mjOBJ_BODY, "cube")
+        self._bin_body = name(mujoco.mjtObj.mjOBJ_BODY, "bin")
+        self._cube_geom = name(mujoco.mjtObj.mjOBJ_GEOM, "cube")
+        self._fingers = {name(mujoco.mjtObj.mjOBJ_GEOM, "finger_l"), name(mujoco.mjtObj.mjOBJ_GEOM, "finger_r")}
+        cube_joint = name(mujoco.mjtObj.mjOBJ_JOINT, "cube")
+        self._cube_qadr = m.jnt_qposadr[cube_joint]
+        self._cube_vadr = m.jnt_dofadr[cube_joint]
+        self._finger_r_adr = m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, "finger_r")]
+        self.home = np.array([0.0, -0.55, 0.1, 0.45, 0.0, 0.01])  # tool down, clear of the cubes
+
+    def _randomize(self, rng: np.random.Generator) -> dict:
+        c = self.cfg
+        cube = np.array([rng.uniform(*c.cube_x), rng.uniform(*c.cube_y)])
+        yaw = float(rng.uniform(*c.cube_yaw))
+        bin_xy = np.asarray(c.bin_center) + rng.uniform(-1, 1, 2) * np.asarray(c.bin_jitter)
+        self.model.body_pos[self._bin_body, :2] = bin_xy
+        q = self._cube_qadr
+        self.data.qpos[q:q + 3] = [cube[0], cube[1], c.cube_size / 2]
+        self.data.qpos[q + 3:q + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        self.data.qpos[self.qpos_adr] = self.home
+        self.data.qpos[self._finger_r_adr] = self.home[-1]
+        self.data.ctrl[: len(self.joints)] = self.home
+        return {
+            "cube": [round(float(v), 6) for v in cube], "cube_yaw": round(yaw, 6),
+            "bin": [round(float(v), 6) for v in bin_xy],
+        }
+
+    def cube_position(self) -> np.ndarray:
+        return self.data.qpos[self._cube_qadr:self._cube_qadr + 3].copy()
+
+    def bin_position(self) -> np.ndarray:
+        return self.model.body_pos[self._bin_body, :2].copy()
+
+    def cube_touches_fingers(self) -> bool:
+        for i in range(self.data.ncon):
+            g = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
+            if self._cube_geom in g and g & self._fingers:
+                return True
+        return False
+
+    def _evaluate(self) -> tuple[bool, bool]:
+        p = self.cube_position()
+        inner = BIN_HALF - BIN_WALL - self.cfg.cube_size / 2 + 0.002
+        inside = bool(np.all(np.abs(p[:2] - self.bin_position()) < inner))
+        resting = p[2] < BIN_FLOOR + self.cfg.cube_size * 0.75
+        v = self.data.qvel[self._cube_vadr:self._cube_vadr + 3]
+        still = float(np.linalg.norm(v)) < 0.02
+        success = inside and resting and still and not self.cube_touches_fingers()  # contacts last: slow
+        fell = p[2] < -0.05
+        return success, fell
+
+    def expert(self) -> "PickPlaceExpert":
+        return PickPlaceExpert(self)
+
+
+class PickPlaceExpert:
+    """Top-down grasp planned in Cartesian space, executed as absolute joint targets."""
+
+    def __init__(self, env: PickPlaceEnv):
+        self.env = env
+        self.ik = SiteIK(env.model, "grip", list(ARM))
+        self.metadata: dict = {}
+        self._plan = np.zeros((1, len(env.joints)), dtype=np.float32)
+        self._t = 0
+
+    modes: tuple[str, ...] = ()  # one way of doing the task
+
+    def reset(self, obs: dict, info: dict, rng: np.random.Generator | None = None,
+              mode: str | None = None) -> None:
+        env, c = self.env, self.env.cfg
+        meta = info["episode_metadata"]
+        cube, yaw, bin_xy = np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"])
+        grasp_z = c.cube_size / 2 + 0.005
+        carry_z, drop_z = 0.10, BIN_FLOOR + c.cube_size + 0.022
+        pan_cube = np.arctan2(cube[1], cube[0])
+        # The cube is symmetric every quarter turn: grasp with the smallest wrist roll.
+        k = np.round((pan_cube - yaw) / (np.pi / 2))
+        grasp_yaw = yaw + k * np.pi / 2
+        bin_yaw = grasp_yaw + np.arctan2(bin_xy[1], bin_xy[0]) - pan_cube  # same roll at the bin
+        q = env.home[: len(ARM)].copy()
+        p0, _ = self.ik.forward(q)
+        s = 1.0 / max(float(c.expert_speed), 1e-3)
+        # (position, yaw, gripper target, seconds to get there)
+        keys = [
+            ((cube[0], cube[1], grasp_z + 0.07), grasp_yaw, GRIP_OPEN, 1.0 * s),
+            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_OPEN, 0.6 * s),
+            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_CLOSED, 0.35 * s),
+            ((cube[0], cube[1], carry_z), grasp_yaw, GRIP_CLOSED, 0.6 * s),
+            ((bin_xy[0], bin_xy[1], carry_z), bin_yaw, GRIP_CLOSED, 1.0 * s),
+            ((bin_xy[0], bin_xy[1], drop_z), bin_yaw, GRIP_CLOSED, 0.45 * s),
+            ((bin_xy[0], bin_xy[1], drop_z), bin_yaw, GRIP_OPEN, 0.3 * s),
+            ((bin_xy[0], bin_xy[1], carry_z), bin_yaw, GRIP_OPEN, 0.45 * s),
+        ]
+        pos, yaw_now, grip = np.asarray(p0), 0.0, float(env.home[-1])
+        plan, worst = [], 0.0
+        for target, key_yaw, key_grip, seconds in keys:
+            target = np.asarray(target)
+            n = max(int(round(seconds * env.fps)), 1)
+            phase = min_jerk(np.arange(1, n + 1) / n)
+            # IK on every IK_STRIDE-th frame and the segment's last; joints in between are
+            # interpolated (a few mm of motion: the path stays straight to well under 1 mm).
+            solved = sorted({*range(IK_STRIDE - 1, n, IK_STRIDE), n - 1})
+            q_prev, a_prev, arm = q, 0.0, np.empty((n, len(ARM)))
+            done = 0
+            for k in solved:
+                a = phase[k]
+                p = pos + a * (target - pos)
+                q, err = self.ik.solve(q, p, rot_z(yaw_now + a * (key_yaw - yaw_now)), iters=30, tol=2e-5)
+                worst = max(worst, err)
+                span = a - a_prev
+                for j in range(done, k + 1):  # by phase, so the min-jerk timing is kept
+                    u = 1.0 if span <= 0 else (phase[j] - a_prev) / span
+                    arm[j] = q_prev + u * (q - q_prev)
+                q_prev, a_prev, done = q, a, k + 1
+            for j in range(n):
+                plan.append(np.append(arm[j], grip + phase[j] * (key_grip - grip)))
+            pos, yaw_now, grip = target, key_yaw, key_grip
+        self._plan = np.asarray(plan, dtype=np.float32)
+        self._t = 0
+        self.metadata = {"grasp_yaw": round(float(grasp_yaw), 6)}
+        self.ik_error = worst
+
+    def act(self, obs: dict) -> np.ndarray:
+        a = self._plan[min(self._t, len(self._plan) - 1)]
+        self._t += 1
+        return a.copy()

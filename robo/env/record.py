@@ -1,0 +1,183 @@
+"""The recording loop: robot + teleoperation source → dataset writer, episode by episode.
+
+Sim time drives the timestamps (frame k of an episode is at k / fps); `record.realtime`
+additionally paces the loop to the wall clock. Failed takes of the scripted expert are
+discarded and re-recorded (`record.discard_failed`). Ctrl-C keeps the saved episodes, drops the
+one in progress and closes the dataset; a SIGKILL loses at most the episode in progress (the
+writer commits each episode atomically).
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robo import tracking
+from robo.errors import RoboError
+
+
+def episode_seed(base: int, episode: int, attempt: int) -> int:
+    """A distinct, reproducible seed per (dataset episode, take); resumes never repeat one."""
+    return int(np.random.SeedSequence([int(base), int(episode), int(attempt)]).generate_state(1)[0])
+
+
+def _json_safe(value):
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
+
+
+def open_writer(root: Path, env, rc):
+    """Create the dataset, or reopen it to append (record.resume), or replace it (record.overwrite)."""
+    from robo.dataset.writer import DatasetWriter
+
+    info = root / "meta" / "info.json"
+    if rc.resume and rc.overwrite:
+        raise RoboError("record.resume=true and record.overwrite=true contradict each other; pick one")
+    if rc.resume:
+        if not info.is_file():
+            raise RoboError(f"record.resume=true: no dataset at {root} (no meta/info.json); record "
+                            "without resume first")
+        writer = DatasetWriter.open(root)
+        if writer.fps != env.fps or _shapes(writer.features) != _shapes(env.features):
+            writer.close()
+            raise RoboError(f"record.resume=true: {root} was recorded with other features or fps "
+                            f"({writer.fps} fps); resume with the env it was recorded with")
+        return writer
+    if root.exists() and any(root.iterdir()):
+        if not rc.overwrite:
+            raise RoboError(f"{root}: a dataset is already there; pass record.resume=true to add "
+                            "episodes or record.overwrite=true to replace it")
+        if not info.is_file():
+            raise RoboError(f"record.overwrite=true: {root} is not a dataset (no meta/info.json); "
+                            "not deleting it")
+        shutil.rmtree(root)
+    return DatasetWriter.create(root, fps=env.fps, features=env.features, robot_type=env.robot_type,
+                                video_codec=str(rc.video_codec))
+
+
+def _shapes(features: dict) -> dict:
+    return {k: (f["dtype"], list(f["shape"])) for k, f in features.items()
+            if k.startswith(("observation.", "action"))}
+
+
+def record_episode(robot, teleop, writer, task: str, seed: int, index: int, fps: int,
+                   realtime: bool, tick=None) -> tuple[dict, int]:
+    """One take: reset, control loop until the task ends; frames go to the writer (not saved).
+
+    `tick(n)` is called every 15 frames (progress display)."""
+    info = robot.reset(seed=seed)
+    obs = robot.get_observation()
+    teleop.reset(obs, info, np.random.default_rng([seed, 1]), index, writer.num_episodes)
+    start, n = time.perf_counter(), 0
+    while True:
+        t = robot.env.sim_time
+        action = teleop.act(obs)
+        sent = robot.send_action(action)
+        writer.add_frame({**obs, "action": sent}, task=task, timestamp=t)
+        n += 1
+        if robot.terminated or robot.truncated or teleop.done:
+            break
+        if tick is not None and n % 15 == 0:
+            tick(n)
+        obs = robot.get_observation()
+        if realtime:
+            lag = start + n / fps - time.perf_counter()
+            if lag > 0:
+                time.sleep(lag)
+    return robot.last_info, n
+
+
+def record(cfg) -> dict:
+    """Record `record.episodes` episodes (more, on resume) into paths.raw_dataset."""
+    from robo.console import progress
+    from robo.robot import make_robot
+    from robo.env import make_env
+    from robo.env.teleop import make_teleop
+
+    rc = cfg.record
+    if rc.episodes < 1 or rc.max_attempts < 1:
+        raise RoboError(f"record.episodes={rc.episodes}, record.max_attempts={rc.max_attempts}: both must be >= 1")
+    env = make_env(cfg.env)
+    robot = make_robot(cfg.robot, env, str(cfg.paths.calibration))
+    robot.connect()
+    robot.require_calibration()  # before touching the dataset folder
+    root = Path(str(cfg.paths.raw_dataset))
+    if cfg.teleop.name == "replay" and Path(str(cfg.teleop.dataset)).resolve() == root.resolve():
+        raise RoboError(f"teleop.dataset={cfg.teleop.dataset} is the dataset being recorded "
+                        "(paths.raw_dataset); record the replay into another folder, e.g. "
+                        "paths.raw_dataset=data/replayed")
+    teleop = make_teleop(cfg.teleop, env, int(rc.seed))
+    writer = open_writer(root, env, rc)
+    first = writer.num_episodes
+    target = first + int(rc.episodes)
+    task = str(cfg.env.task)
+    discard = bool(rc.discard_failed) and not teleop.deterministic
+    frames = discarded = failed_kept = 0
+    interrupted = False
+    wall0 = time.perf_counter()
+    try:
+        with progress() as bar:
+            job = bar.add_task(f"record {cfg.env.name}", total=int(rc.episodes))
+
+            def show(in_take: int = 0) -> None:
+                q = writer.queue_state()
+                rate = (frames + in_take) / max(time.perf_counter() - wall0, 1e-9)
+                bar.update(job, info=f"{rate:.0f} frames/s · encoder queue {q['size']}/{q['maxsize']}"
+                           f" (waited {q['blocked_s']:.1f} s) · discarded takes {discarded}")
+            while writer.num_episodes < target:
+                ep = writer.num_episodes
+                for attempt in range(int(rc.max_attempts)):
+                    seed = teleop.episode_seed(ep - first, episode_seed(rc.seed, ep, attempt))
+                    info, n = record_episode(robot, teleop, writer, task, seed, ep - first, env.fps,
+                                             bool(rc.realtime), tick=show)
+                    success = bool(info.get("is_success", False))
+                    if success or not discard:
+                        meta = {**info["episode_metadata"], **teleop.metadata, "success": success,
+                                "attempt": attempt, "frames": n}
+                        if "collision" in info:
+                            meta["collision"] = bool(info["collision"])
+                        writer.save_episode(_json_safe(meta))
+                        frames += n
+                        failed_kept += not success
+                        break
+                    writer.discard_episode()
+                    discarded += 1
+                else:
+                    raise RoboError(
+                        f"episode {ep}: {rc.max_attempts} takes of the {teleop.name} teleop failed in a "
+                        "row; check the env config, or set record.discard_failed=false to keep them")
+                elapsed = time.perf_counter() - wall0
+                bar.advance(job)
+                show()
+                tracking.log_metrics({"episode_frames": n, "frames_per_s": frames / elapsed,
+                                      "discarded_takes": discarded}, step=ep)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        writer.close()  # drops an unsaved episode, waits for the encoder
+        robot.disconnect()
+        env.close()
+    wall = time.perf_counter() - wall0
+    from robo.console import console
+
+    if interrupted:
+        console.print(f"[yellow]interrupted: kept {writer.num_episodes - first} new episodes in {root}[/]")
+    return {
+        "episodes": writer.num_episodes - first,
+        "total_episodes": writer.num_episodes,
+        "frames": frames,
+        "frames_per_s": round(frames / wall, 1) if wall > 0 else 0.0,
+        "discarded_takes": discarded,
+        "failed_kept": failed_kept,
+        "interrupted": interrupted,
+    }

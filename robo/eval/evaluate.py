@@ -1,0 +1,112 @@
+"""`robo eval`: roll a checkpoint out in parallel worker processes and summarise."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from robo import tracking
+from robo.console import progress
+from robo.errors import RoboError
+from robo.eval.metrics import summarize
+
+
+def recording_seeds(dataset: Path) -> set[int]:
+    """Seeds of the recorded episodes (from the per-episode metadata), if the dataset is there."""
+    if not (dataset / "meta" / "info.json").is_file():
+        return set()
+    from robo.dataset.reader import DatasetMeta
+
+    meta = DatasetMeta(dataset)
+    seeds = set()
+    for ep in range(meta.total_episodes):
+        seed = meta.episode_metadata(ep).get("seed")
+        if seed is not None:
+            seeds.add(int(seed))
+    return seeds
+
+
+def demo_paths(dataset: Path, limit: int) -> list[np.ndarray]:
+    """Hand (x, y) paths of the first `limit` expert episodes, for the overlay picture."""
+    if limit <= 0 or not (dataset / "meta" / "info.json").is_file():
+        return []
+    from robo.dataset.reader import DatasetMeta, load_columns
+
+    meta = DatasetMeta(dataset)
+    names = list(meta.features["observation.state"].get("names") or [])
+    if "hand_x" not in names or "hand_y" not in names:
+        return []
+    ix, iy = names.index("hand_x"), names.index("hand_y")
+    state = load_columns(meta, ["observation.state"])["observation.state"]
+    out = []
+    for ep in meta.episodes[:limit]:
+        s = state[ep["dataset_from_index"]: ep["dataset_to_index"]]
+        out.append(np.stack([s[:, ix], s[:, iy]], 1))
+    return out
+
+
+def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    ecfg = cfg.eval
+    ckpt = Path(cfg.paths.checkpoint)
+    out = Path(cfg.paths.evaluation)
+    dataset = Path(cfg.paths.dataset)
+    if ecfg.episodes < 1 or ecfg.workers < 1:
+        raise RoboError("eval.episodes and eval.workers must be at least 1")
+    seeds = [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
+    overlap = recording_seeds(dataset) & set(seeds)
+    if overlap:
+        raise RoboError(
+            f"eval seeds {min(overlap)}..{max(overlap)} were used to record {dataset}: "
+            "set eval.seed beyond the recording seeds"
+        )
+    from robo.eval.checks import check_checkpoint, check_task
+    from robo.env import make_env
+
+    config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
+    probe = make_env(cfg.env)
+    check_task(config, probe, ckpt)
+    probe.close()
+    out.mkdir(parents=True, exist_ok=True)
+    videos = out / "rollouts"
+    if videos.is_dir():
+        for stale in videos.glob("*.mp4"):
+            stale.unlink()
+    workers = min(int(ecfg.workers), len(seeds))
+    jobs: list[list[tuple[int, str | None]]] = [[] for _ in range(workers)]
+    for i, seed in enumerate(seeds):
+        video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
+        jobs[i % workers].append((seed, video))
+    env_node = OmegaConf.to_container(cfg.env, resolve=True)
+    task = str(cfg.env.task)
+    base = {"checkpoint": str(ckpt), "env": env_node, "task": task, "device": ecfg.device,
+            "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble}
+    results: list[dict[str, Any]] = []
+    from robo.eval.rollout import worker
+
+    # Spawned workers: each gets its own GL context and torch threads (fork would share them).
+    with progress() as bar, ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        task_id = bar.add_task(f"eval {ckpt.name}", total=workers)
+        for part in pool.map(worker, [{**base, "jobs": j} for j in jobs]):
+            results.extend(part)
+            bar.advance(task_id)
+    results.sort(key=lambda r: r["seed"])
+    metrics = summarize(results)
+    metrics["policy"] = str(config["policy"].get("name", ckpt.name))
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    with open(out / "episodes.jsonl", "w") as fh:
+        for r in results:
+            fh.write(json.dumps({k: v for k, v in r.items() if k != "hand_path"}) + "\n")
+    if cfg.env.name == "obstacle":
+        from robo.eval.plots import overlay_png
+
+        rate = metrics["success_rate"]
+        title = f"{ckpt.name}: success {rate:.0%}, collisions {metrics.get('collision_rate', 0):.0%}"
+        overlay_png(out / "overlay.png", cfg.env, demo_paths(dataset, int(ecfg.overlay_demos)), results, title)
+    tracking.log_artifacts(out, "eval")
+    return {k: v for k, v in metrics.items() if k != "policy"}

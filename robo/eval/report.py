@@ -1,0 +1,55 @@
+"""The comparison report: one row per evaluated policy."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from robo import tracking
+from robo.errors import RoboError
+
+
+def _row(policy: str, m: dict[str, Any]) -> dict[str, Any]:
+    return {"policy": policy, **{k: v for k, v in m.items() if k != "policy"}}
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        coll = f"{r['collision_rate']:.0%}" if r.get("collision_rate") is not None else "–"
+        lines.append(
+            f"| {r['policy']} | {r['success_rate']:.0%} | {r['success_ci_low']:.0%}–{r['success_ci_high']:.0%} "
+            f"| {coll} | {r['mean_length']:.0f} | {r['latency_ms_p50']:.1f} ms |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_report(cfg: DictConfig) -> dict[str, Any]:
+    root = Path(cfg.paths.evaluations)
+    out = Path(cfg.paths.report)
+    rows = []
+    for policy in cfg.report.policies:
+        path = root / str(policy) / "metrics.json"
+        if not path.is_file():
+            raise RoboError(f"{path} is missing: run `robo eval` for policy {policy} first")
+        rows.append(_row(str(policy), json.loads(path.read_text())))
+    out.mkdir(parents=True, exist_ok=True)
+    episodes = rows[0]["episodes"] if rows else 0
+    text = f"# Policy comparison\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
+    (out / "report.md").write_text(text)
+    metrics = {r["policy"]: {k: v for k, v in r.items() if k != "policy"} for r in rows}
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    # dvc plots: one record per policy, drawn as bars
+    (out / "success.json").write_text(json.dumps(
+        [{"policy": r["policy"], "success_rate": r["success_rate"]} for r in rows], indent=2) + "\n")
+    from robo.eval.plots import success_bars
+
+    success_bars(out / "success.png", rows)
+    tracking.log_artifacts(out, "report")
+    return {f"{r['policy']}.success_rate": r["success_rate"] for r in rows}

@@ -1,0 +1,106 @@
+"""Closed-loop rollouts of a policy in a simulated task, run inside one worker process."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _hand_xy(env: Any, state: np.ndarray) -> list[float] | None:
+    names = env.state_names()
+    if "hand_x" in names and "hand_y" in names:
+        return [float(state[names.index("hand_x")]), float(state[names.index("hand_y")])]
+    return None
+
+
+def timed_chunks(policy: Any) -> list[float]:
+    """Time every predict_action_chunk call of `policy`; returns the list the times go to (ms)."""
+    latencies: list[float] = []
+    predict = policy.predict_action_chunk
+
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = predict(*args, **kwargs)
+        latencies.append((time.perf_counter() - t0) * 1000.0)
+        return out
+
+    policy.predict_action_chunk = wrapper
+    return latencies
+
+
+def run_episode(env: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
+                video: Path | None = None) -> dict[str, Any]:
+    """One episode of closed-loop control (chunks executed receding-horizon), its figures and
+    the hand path; `latencies` is the list timed_chunks() fills."""
+    import torch
+
+    from robo.policy.base import observation_to_batch
+
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    generator = torch.Generator().manual_seed(seed)
+    latencies.clear()
+    path = []
+    total = 0.0
+    frames = []
+    done = False
+    steps = 0
+    while not done:
+        xy = _hand_xy(env, obs["observation.state"])
+        if xy is not None:
+            path.append(xy)
+        if video is not None:
+            frames.append(env.render())
+        action = policy.select_action(observation_to_batch(obs, task=task), generator)
+        obs, reward, terminated, truncated, info = env.step(action[0].cpu().numpy())
+        total += reward
+        steps += 1
+        done = terminated or truncated
+    xy = _hand_xy(env, obs["observation.state"])
+    if xy is not None:
+        path.append(xy)
+    if video is not None and frames:
+        from robo.dataset.video import EpisodeEncoder
+
+        frames.append(env.render())
+        h, w = frames[0].shape[:2]
+        enc = EpisodeEncoder(video, w, h, env.fps, codec="h264", crf=23, gop=30)
+        for frame in frames:
+            enc.encode(frame)
+        enc.close()
+    return {
+        "seed": seed,
+        "success": bool(info.get("is_success")),
+        "collision": info.get("collision"),
+        "return": total,
+        "length": steps,
+        "chunk_latency_ms": list(latencies),
+        "hand_path": path,
+    }
+
+
+def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
+    """Entry point of a worker process: load the checkpoint, build the env, run its seeds."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from robo.eval.checks import load_checked
+    from robo.env import make_env
+
+    torch.set_num_threads(1)
+    env_cfg = OmegaConf.create(args["env"])
+    env = make_env(env_cfg)
+    policy = load_checked(Path(args["checkpoint"]), env, args["device"])
+    # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
+    policy.set_execution(n_action_steps=args.get("n_action_steps"),
+                         temporal_ensemble_coeff=args.get("temporal_ensemble"))
+    latencies = timed_chunks(policy)
+    out = []
+    for seed, video in args["jobs"]:
+        out.append(run_episode(env, policy, seed, args["task"], latencies,
+                               video=Path(video) if video else None))
+    env.close()
+    return out

@@ -1,0 +1,229 @@
+"""The one policy interface every policy implements.
+
+A policy is built from the dataset's features (LeRobot info.json format) and its normalisation
+stats. Keys are LeRobot's: "observation.state" (B, [T,] D), "observation.images.<cam>"
+(B, [T,] 3, H, W) float in [0, 1] (uint8 HWC from an env is accepted too), "action" (B, H, A),
+"action_is_pad" (B, H), "task" (a str or a list of B str: read by language-conditioned policies,
+ignored by the others). Two ways to serve:
+
+- `predict_action_chunk(obs)` -> (B, H, A): the actions from the current step on, unnormalised;
+  `obs` holds either one frame or a window of frames (the last n_obs_steps are used). This is
+  what a chunk-by-chunk server calls.
+- `select_action(obs)` -> (B, A): one action per call for a closed loop; keeps the observation
+  history and a queue of n_action_steps actions; `reset()` between episodes.
+
+A policy instance serves one caller at a time (it keeps queues and reuses inference buffers);
+use one instance per thread or process.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from torch import nn
+
+from robo.errors import RoboError
+from robo.policy.config import STATE_KEYS, PolicyConfig, camera_keys
+from robo.policy.normalize import Normalizer
+
+
+def _numel(shape) -> int:
+    return int(math.prod(int(s) for s in shape))
+
+
+def observation_to_batch(obs: Mapping[str, Any], device: torch.device | str = "cpu",
+                         task: str | None = None) -> dict[str, Any]:
+    """One env observation (numpy, images uint8 HxWx3) -> a batch of one for the policy."""
+    out: dict[str, Any] = {}
+    for key, value in obs.items():
+        if not key.startswith("observation."):
+            continue
+        t = torch.as_tensor(np.asarray(value))
+        if key.startswith("observation.images."):
+            t = t.permute(2, 0, 1).float().div_(255.0)
+        out[key] = t.float().unsqueeze(0).to(device)
+    if task is not None:
+        out["task"] = [task]
+    return out
+
+
+class Policy(nn.Module):
+    """Base class: features, normalisation, observation windows, the action queue."""
+
+    name = "base"
+
+    def __init__(self, config: PolicyConfig, features: Mapping[str, Mapping[str, Any]],
+                 stats: Mapping[str, Any] | None, *, load_pretrained: bool = True):
+        super().__init__()
+        self.config = config
+        self.features = {k: dict(v) for k, v in features.items()}
+        if "action" not in features:
+            raise RoboError("dataset features have no 'action': a policy needs one to learn")
+        if config.n_action_steps > self.chunk_length or config.n_action_steps < 1:
+            raise RoboError(
+                f"policy.n_action_steps={config.n_action_steps} must be in 1..{self.chunk_length} "
+                f"(the chunk length for horizon={config.horizon}, n_obs_steps={config.n_obs_steps})"
+            )
+        self.action_dim = _numel(features["action"]["shape"])
+        self.state_keys = [k for k in STATE_KEYS if k in features]
+        self.image_keys = camera_keys(config, list(features))
+        self.state_dim = sum(_numel(features[k]["shape"]) for k in self.state_keys)
+        if not self.state_keys and not self.image_keys:
+            raise RoboError("dataset has neither observation.state nor cameras: nothing to condition on")
+        used = [*self.state_keys, *self.image_keys, "action"]
+        self.normalizer = Normalizer({k: features[k] for k in used}, stats, config.normalization)
+        self.image_encoder = None
+        if self.image_keys:
+            from robo.policy.vision import ImageEncoder
+
+            shapes = {tuple(features[k]["shape"]) for k in self.image_keys}
+            if len(shapes) > 1:
+                raise RoboError(f"cameras {self.image_keys} differ in shape {sorted(shapes)}: use one size")
+            h, w, c = shapes.pop()  # LeRobot stores (height, width, channels)
+            self.image_encoder = ImageEncoder(config.vision, (c, h, w))
+            if load_pretrained and config.vision.pretrained:
+                self.image_encoder.load_pretrained(config.vision.pretrained)
+        self._obs_history: deque | None = None
+        self._action_queue: deque = deque()
+
+    # ---- sizes ---------------------------------------------------------------------------------
+    @property
+    def chunk_length(self) -> int:
+        """Actions returned by predict_action_chunk (from the current step on)."""
+        return self.config.horizon
+
+    @property
+    def input_keys(self) -> list[str]:
+        """The observation features the policy reads."""
+        return [*self.state_keys, *self.image_keys]
+
+    @property
+    def obs_feature_dim(self) -> int:
+        """Size of one frame's flat feature vector (state + camera features)."""
+        cams = len(self.image_keys) * (self.image_encoder.feature_dim if self.image_encoder else 0)
+        return self.state_dim + cams
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    # ---- observations ----------------------------------------------------------------------------
+    def _frame_ndim(self, key: str) -> int:
+        return 3 if key in self.image_keys else 1
+
+    def _window(self, obs: Mapping[str, Any], key: str) -> torch.Tensor:
+        """obs[key] as (B, n_obs_steps, ...) float on the policy's device."""
+        x = torch.as_tensor(obs[key], device=self.device)
+        if key in self.image_keys:
+            if x.dtype == torch.uint8:
+                x = x.float() / 255.0
+            if x.shape[-1] == 3 and x.shape[-3] != 3:  # HWC from an env
+                x = x.movedim(-1, -3)
+        x = x.float()
+        if x.ndim == self._frame_ndim(key) + 1:  # one frame
+            x = x.unsqueeze(1)
+        n = self.config.n_obs_steps
+        if x.shape[1] >= n:
+            return x[:, x.shape[1] - n:]
+        pad = x[:, :1].expand(-1, n - x.shape[1], *x.shape[2:])  # too short: repeat the oldest
+        return torch.cat([pad, x], 1)
+
+    def normalize_obs(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
+        missing = [k for k in (*self.state_keys, *self.image_keys) if k not in obs]
+        if missing:
+            raise RoboError(f"observation lacks {missing}; the policy was trained on them")
+        return {k: self.normalizer.normalize(k, self._window(obs, k))
+                for k in (*self.state_keys, *self.image_keys)}
+
+    def encode_obs(self, nobs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Normalised obs windows -> (B, T, obs_feature_dim): state and per-camera features."""
+        parts = [nobs[k].flatten(2) for k in self.state_keys]
+        if self.image_keys:
+            imgs = torch.stack([nobs[k] for k in self.image_keys], 2)  # (B, T, ncam, C, H, W)
+            b, t, n = imgs.shape[:3]
+            feats = self.image_encoder(imgs.flatten(0, 2)).reshape(b, t, n * self.image_encoder.feature_dim)
+            parts.append(feats)
+        return torch.cat(parts, -1)
+
+    # ---- training ------------------------------------------------------------------------------
+    def compute_loss(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """Loss on a loader batch (LeRobot keys); returns (loss, figures to log)."""
+        nobs = self.normalize_obs(batch)
+        action = self.normalizer.normalize("action", batch["action"].to(self.device).float())
+        pad = batch.get("action_is_pad") if self.config.mask_padding else None
+        mask = (~pad.to(self.device)).float() if pad is not None else torch.ones(action.shape[:2], device=self.device)
+        return self.loss(nobs, action, mask, batch)
+
+    def loss(self, nobs, action, mask, batch) -> tuple[torch.Tensor, dict[str, float]]:
+        raise NotImplementedError
+
+    @staticmethod
+    def masked_mean(err: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Mean of (B, H, A) errors over the steps that are not padding."""
+        weights = mask[..., None].expand_as(err)
+        return (err * weights).sum() / weights.sum().clamp_min(1.0)
+
+    # ---- inference -----------------------------------------------------------------------------
+    def predict_normalized(self, nobs: dict[str, torch.Tensor], batch: Mapping[str, Any],
+                           generator: torch.Generator | None) -> torch.Tensor:
+        """(B, chunk_length, A) normalised actions from normalised obs windows."""
+        raise NotImplementedError
+
+    def predict_action_chunk(self, obs: Mapping[str, Any],
+                             generator: torch.Generator | None = None) -> torch.Tensor:
+        """(B, chunk_length, A) actions from the current step on; `generator` fixes the noise."""
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.inference_mode():
+                nobs = self.normalize_obs(obs)
+                chunk = self.predict_normalized(nobs, obs, generator)
+                return self.normalizer.unnormalize("action", chunk)
+        finally:
+            self.train(was_training)
+
+    def set_execution(self, n_action_steps: int | None = None, temporal_ensemble_coeff: float | None = None) -> None:
+        """Change how chunks are executed at serving time (e.g. eval options), without retraining."""
+        import dataclasses
+
+        changes = {}
+        if n_action_steps is not None:
+            if not 1 <= n_action_steps <= self.chunk_length:
+                raise RoboError(f"n_action_steps={n_action_steps} must be in 1..{self.chunk_length}")
+            changes["n_action_steps"] = n_action_steps
+        if temporal_ensemble_coeff is not None:
+            if not hasattr(self.config, "temporal_ensemble_coeff"):
+                raise RoboError(f"temporal ensembling is an act option; {self.name} has none")
+            changes.update(temporal_ensemble_coeff=temporal_ensemble_coeff, n_action_steps=1)
+        self.config = dataclasses.replace(self.config, **changes)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the observation history and queued actions (call at each episode start)."""
+        self._obs_history = None
+        self._action_queue.clear()
+
+    def _push_obs(self, obs: Mapping[str, Any]) -> dict[str, Any]:
+        """Add one frame to the history; the window of the last n_obs_steps frames."""
+        keys = (*self.state_keys, *self.image_keys)
+        frame = {k: self._window({k: obs[k]}, k)[:, -1] for k in keys}
+        if self._obs_history is None:
+            self._obs_history = deque([frame] * self.config.n_obs_steps, maxlen=self.config.n_obs_steps)
+        else:
+            self._obs_history.append(frame)
+        window: dict[str, Any] = {k: torch.stack([f[k] for f in self._obs_history], 1) for k in keys}
+        if "task" in obs:
+            window["task"] = obs["task"]
+        return window
+
+    def select_action(self, obs: Mapping[str, Any], generator: torch.Generator | None = None) -> torch.Tensor:
+        """(B, A): the next action; predicts a chunk when the queue of n_action_steps is empty."""
+        window = self._push_obs(obs)
+        if not self._action_queue:
+            chunk = self.predict_action_chunk(window, generator)
+            self._action_queue.extend(chunk[:, : self.config.n_action_steps].unbind(1))
+        return self._action_queue.popleft()

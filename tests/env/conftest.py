@@ -1,0 +1,16 @@
+"""Fixtures of the sim tests."""
+
+from __future__ import annotations
+
+import pytest
+
+import robo.env  # noqa: F401  (sets MUJOCO_GL=egl before mujoco loads)
+
+
+@pytest.fixture
+def quiet():
+    from robo.console import set_quiet
+
+    set_quiet(True)
+    yield
+    set_quiet(False)

@@ -1,0 +1,201 @@
+"""The tasks: expert success, the obstacle's two modes, determinism, gym API, rendering."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robo.env import make_env
+from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
+
+
+def rollout(env, seed: int, expert=None, plan=None):
+    """One episode; returns (states, actions, images, info, expert metadata)."""
+    obs, info = env.reset(seed=seed)
+    if plan is None:
+        expert = expert or env.expert()
+        expert.reset(obs, info, np.random.default_rng([seed, 1]))
+    states, actions, images = [], [], []
+    for t in range(env.max_steps):
+        a = expert.act(obs) if plan is None else plan[min(t, len(plan) - 1)]
+        states.append(obs["observation.state"])
+        images.append([obs[k] for k in sorted(obs) if k.startswith("observation.images.")])
+        actions.append(np.asarray(a))
+        obs, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+    return np.array(states), np.array(actions), images, info, (expert.metadata if plan is None else {})
+
+
+@pytest.mark.parametrize("name", ["obstacle", "pick_place"])
+def test_expert_succeeds_on_100_seeded_episodes(name):
+    cfg = ObstacleEnvConfig() if name == "obstacle" else PickPlaceEnvConfig(cameras=[])
+    env = make_env(cfg)
+    expert = env.expert()
+    results, sides = [], []
+    for seed in range(100):
+        *_, info, meta = rollout(env, seed, expert)
+        results.append(info["is_success"])
+        sides.append(meta.get("expert_side"))
+        if name == "obstacle":
+            assert info["collision"] is False or not info["is_success"]
+    assert sum(results) >= 95, f"{name}: expert succeeded on {sum(results)}/100"
+    if name == "obstacle":
+        assert set(sides) == {"left", "right"}
+
+
+def test_obstacle_expert_coin_is_fair():
+    env = make_env(ObstacleEnvConfig())
+    obs, info = env.reset(seed=0)
+    ex = env.expert()
+    left = 0
+    for k in range(2000):
+        ex.reset(obs, info, np.random.default_rng([k, 1]))
+        left += ex.metadata["expert_side"] == "left"
+    assert 0.46 <= left / 2000 <= 0.54  # 50/50 within ~3.6 standard deviations
+
+
+def test_recorded_sides_are_balanced_within_40_60_percent():
+    """The recorder hands the expert its sides in permuted pairs: 50/50, never drifting."""
+    from robo.env.teleop import ScriptedTeleop
+
+    for seed in range(5):
+        teleop = ScriptedTeleop(None, make_env(ObstacleEnvConfig()), seed=seed)
+        sides = [teleop.mode(ep) for ep in range(100)]
+        assert sides.count("left") == 50
+        assert {tuple(sides[i:i + 2]) for i in range(0, 100, 2)} == {("left", "right"), ("right", "left")}
+    for n in range(1, 30):
+        left = sum(teleop.mode(ep) == "left" for ep in range(n))
+        assert abs(left - n / 2) <= 0.5
+
+
+def test_obstacle_sides_share_the_path_until_the_approach_point():
+    """Left and right take the same way towards the post and part only near it (mirror images)."""
+    cfg = ObstacleEnvConfig()
+    env = make_env(cfg)
+    hands = {}
+    for side in ("left", "right"):
+        obs, info = env.reset(seed=5)
+        ex = env.expert()
+        ex.reset(obs, info, np.random.default_rng(0), mode=side)
+        hand = [obs["observation.state"][2:4]]
+        for _ in range(env.max_steps):
+            obs, _, terminated, truncated, info = env.step(ex.act(obs))
+            hand.append(obs["observation.state"][2:4])
+            if terminated or truncated:
+                break
+        assert info["is_success"], side
+        hands[side] = np.array(hand)
+    n = min(len(hands["left"]), len(hands["right"]))
+    left, right = hands["left"][:n], hands["right"][:n]
+    before = left[:, 1] < cfg.obstacle_center[1] - cfg.expert_approach
+    gap = np.linalg.norm(left - right, axis=1)
+    assert before.sum() >= 10 and gap[before].max() < 0.015, gap[before].max()
+    beside = np.abs(left[:, 1] - cfg.obstacle_center[1]) < 0.01
+    assert beside.any() and gap[beside].min() > 0.1  # one passes each side of the post
+    assert left[beside, 0].max() < cfg.obstacle_center[0] < right[beside, 0].min()
+
+
+def test_obstacle_expert_side_is_independent_of_the_start():
+    env = make_env(ObstacleEnvConfig())
+    obs, info = env.reset(seed=3)
+    sides = set()
+    for k in range(20):  # one start, different expert draws: both sides occur
+        ex = env.expert()
+        ex.reset(obs, info, np.random.default_rng(k))
+        sides.add(ex.metadata["expert_side"])
+    assert sides == {"left", "right"}
+
+
+def test_the_mean_of_left_and_right_collides_with_the_obstacle():
+    """What an MSE policy averaging the two modes would do: drive into the post."""
+    env = make_env(ObstacleEnvConfig())
+
+    class Draw:  # an rng stand-in forcing the side
+        def __init__(self, u):
+            self.u = u
+
+        def random(self):
+            return self.u
+
+        def uniform(self, a, b):
+            return 0.5 * (a + b)
+
+    collided = 0
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        plans = []
+        for u in (0.1, 0.9):
+            ex = env.expert()
+            ex.reset(obs, info, Draw(u))
+            plans.append(ex._plan)
+        assert {ex.metadata["expert_side"]} <= {"left", "right"}
+        *_, info, _ = rollout(env, seed, plan=(plans[0] + plans[1]) / 2)
+        collided += info["collision"] and not info["is_success"]
+    assert collided == 20
+
+
+@pytest.mark.parametrize("name", ["obstacle", "pick_place"])
+def test_same_seed_same_episode_including_images(name):
+    cfg = (ObstacleEnvConfig(cameras=["top"], episode_seconds=1.0) if name == "obstacle"
+           else PickPlaceEnvConfig(episode_seconds=1.0))
+    env_a, env_b = make_env(cfg), make_env(cfg)
+    sa, aa, ia, _, ma = rollout(env_a, 11)
+    sb, ab, ib, _, mb = rollout(env_b, 11)
+    assert np.array_equal(sa, sb) and np.array_equal(aa, ab) and ma == mb
+    assert all(np.array_equal(x, y) for fa, fb in zip(ia, ib) for x, y in zip(fa, fb))
+    sc, ac, *_ = rollout(env_a, 12)
+    assert not (sc.shape == sa.shape and np.array_equal(sc, sa))
+    env_a.close()
+    env_b.close()
+
+
+def test_metadata_and_features():
+    env = make_env(PickPlaceEnvConfig(episode_seconds=0.2))
+    obs, info = env.reset(seed=5)
+    meta = info["episode_metadata"]
+    assert meta["seed"] == 5 and len(meta["cube"]) == 2 and len(meta["bin"]) == 2 and "cube_yaw" in meta
+    feats = env.features
+    assert set(obs) == {k for k in feats if k != "action"}
+    for key, value in obs.items():
+        assert list(value.shape) == feats[key]["shape"], key
+        assert value.dtype == (np.uint8 if feats[key]["dtype"] == "video" else np.float32)
+    assert feats["action"]["shape"] == [6] and feats["action"]["names"][-1] == "gripper"
+    assert env.observation_space.contains(obs)
+    top = obs["observation.images.top"].astype(int)
+    red = (top[..., 0] > 150) & (top[..., 1] < 90) & (top[..., 2] < 90)
+    assert red.sum() >= 4, "the cube is visible from the top camera"
+    assert obs["observation.images.wrist"].std() > 5
+
+
+def test_obstacle_state_is_joints_and_hand():
+    env = make_env(ObstacleEnvConfig())
+    obs, info = env.reset(seed=0)
+    state = obs["observation.state"]
+    assert env.features["observation.state"]["names"] == ["shoulder", "elbow", "hand_x", "hand_y"]
+    np.testing.assert_allclose(state[2:], env.hand_position(), atol=1e-5)
+    np.testing.assert_allclose(state[2:], info["episode_metadata"]["start"], atol=1e-4)
+
+
+@pytest.mark.filterwarnings("ignore:.*(symmetric|infinity).*:UserWarning")
+def test_gymnasium_env_checker_passes():
+    from gymnasium.utils.env_checker import check_env
+
+    env = make_env(ObstacleEnvConfig(cameras=["top"]))
+    check_env(env, skip_render_check=True)
+
+
+def test_mujoco_gl_defaults_to_egl():
+    import os
+
+    assert os.environ.get("MUJOCO_GL") in ("egl", "osmesa")
+
+
+def test_render_gives_the_top_view_without_adding_cameras_to_observations():
+    env = make_env(ObstacleEnvConfig())
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (96, 96, 3) and img.dtype == np.uint8 and img.std() > 5
+    obs, *_ = env.step(np.array([0.3, 2.0]))
+    assert list(obs) == ["observation.state"]
+    env.close()

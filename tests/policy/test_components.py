@@ -1,0 +1,140 @@
+"""Building blocks: the camera encoder, the U-Net, the noise schedules."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+import torch.nn.functional as F
+from safetensors.torch import save_file
+
+from robo.errors import RoboError
+from robo.policy.config import VisionConfig
+from robo.policy.noise import DDPMSchedule, flow_times, make_betas
+from robo.policy.unet import ConditionalUnet1D, conv_tl, upsample_tl
+from robo.policy.vision import ImageEncoder, ResNetBackbone, SpatialSoftmax
+
+
+def test_spatial_softmax_finds_the_bright_spot():
+    pool = SpatialSoftmax(1, 9, 9, 1)
+    with torch.no_grad():
+        pool.proj.weight.fill_(50.0)
+        pool.proj.bias.zero_()
+    x = torch.zeros(1, 1, 9, 9)
+    x[0, 0, 2, 6] = 1.0  # row 2 (y), column 6 (x)
+    kp = pool(x)[0]
+    assert kp.tolist() == pytest.approx([torch.linspace(-1, 1, 9)[6].item(), torch.linspace(-1, 1, 9)[2].item()], abs=1e-3)
+
+
+def test_resnet18_layout_names():
+    cfg = VisionConfig(channels=[64, 128, 256, 512], blocks=2, norm="batch", maxpool=True)
+    keys = set(ResNetBackbone(cfg).state_dict())
+    for key in ("conv1.weight", "bn1.running_mean", "layer1.1.conv2.weight", "layer2.0.downsample.0.weight",
+                "layer4.1.bn2.bias"):
+        assert key in keys
+    n = sum(p.numel() for p in ResNetBackbone(cfg).parameters())
+    assert 11.0e6 < n < 11.3e6  # ResNet-18 without its classifier
+
+
+def test_pretrained_weights_load_from_safetensors(tmp_path):
+    cfg = VisionConfig(channels=[8, 16], keypoints=4, feature_dim=8)
+    donor = ImageEncoder(cfg, (3, 32, 32))
+    path = tmp_path / "encoder.safetensors"
+    save_file({f"backbone.{k}": v.contiguous() for k, v in donor.backbone.state_dict().items()}, str(path))
+    torch.manual_seed(1)
+    fresh = ImageEncoder(cfg, (3, 32, 32))
+    assert fresh.load_pretrained(path) == len(donor.backbone.state_dict())
+    x = torch.rand(2, 3, 32, 32)
+    assert torch.equal(fresh.feature_map(x), donor.feature_map(x))
+    wrong = ImageEncoder(VisionConfig(channels=[4, 16], keypoints=4, feature_dim=8), (3, 32, 32))
+    with pytest.raises(RoboError, match="shape"):
+        wrong.load_pretrained(path)
+    with pytest.raises(RoboError, match="no file"):
+        wrong.load_pretrained(tmp_path / "missing.safetensors")
+
+
+def test_random_crop_in_training_centre_crop_in_eval():
+    enc = ImageEncoder(VisionConfig(channels=[8], keypoints=4, feature_dim=8, crop=[24, 24]), (3, 32, 32))
+    x = torch.arange(32.0).view(1, 1, 1, 32).expand(6, 3, 32, 32)
+    enc.eval()
+    assert enc.crop_images(x)[0, 0, 0, 0].item() == 4.0
+    enc.train()
+    torch.manual_seed(0)
+    lefts = enc.crop_images(x)[:, 0, 0, 0]
+    assert enc.crop_images(x).shape == (6, 3, 24, 24)
+    assert len(set(lefts.tolist())) > 1  # each image its own crop
+
+
+def test_matmul_convolution_matches_conv1d():
+    torch.manual_seed(0)
+    for stride, kernel in ((1, 5), (2, 3), (1, 1)):
+        conv = torch.nn.Conv1d(6, 10, kernel, stride, kernel // 2)
+        x = torch.randn(3, 16, 6)
+        ref = F.conv1d(x.transpose(1, 2), conv.weight, conv.bias, stride, kernel // 2).transpose(1, 2)
+        assert torch.allclose(conv_tl(x, conv), ref, atol=1e-5)
+        with torch.inference_mode():  # the matmul path of inference
+            assert torch.allclose(conv_tl(x, conv, {}), ref, atol=1e-5)
+
+
+def test_matmul_upsampling_matches_conv_transpose():
+    torch.manual_seed(0)
+    up = torch.nn.ConvTranspose1d(6, 5, 4, 2, 1)
+    x = torch.randn(2, 7, 6)
+    ref = F.conv_transpose1d(x.transpose(1, 2), up.weight, up.bias, 2, 1).transpose(1, 2)
+    with torch.inference_mode():
+        assert torch.allclose(upsample_tl(x, up, {}), ref, atol=1e-5)
+
+
+def test_unet_size_and_precomputed_film_equivalence():
+    net = ConditionalUnet1D(7, 2 * 10, [64, 128, 256], 5, 8, 128)
+    n = sum(p.numel() for p in net.parameters())
+    assert 4.0e6 < n < 5.0e6  # the "about 4.5 M parameters" of the latency benchmark
+    x, t, g = torch.randn(2, 16, 7), torch.tensor([3, 70]), torch.randn(2, 20)
+    films = net.films(net.cond_embedding(t, g))
+    assert torch.allclose(net(x, t, g), net.denoise(x, films), atol=1e-6)
+    with pytest.raises(RoboError, match="multiples"):
+        ConditionalUnet1D(2, 4, [12, 24], groups=8)
+
+
+def test_squared_cosine_schedule_and_ddim_plan():
+    betas = make_betas("squaredcos_cap_v2", 100)
+    assert betas.max() <= 0.999 and betas[0] < 1e-3 and torch.all(betas[1:] >= betas[:-1] - 1e-12)
+    sched = DDPMSchedule(100, "squaredcos_cap_v2")
+    plan = sched.ddim_plan(10)
+    assert [t for t, _, _ in plan] == list(range(90, -1, -10))
+    assert plan[-1][2] == 1.0  # the last step lands on the clean sample
+    assert sched.alphas_cumprod[-1] < 1e-3  # fully noised at t = T - 1
+    # with the true noise, one DDIM step from any t recovers x0 exactly
+    x0, eps = torch.randn(4, 8, 2).clamp(-1, 1), torch.randn(4, 8, 2)
+    t = 60
+    xt = sched.add_noise(x0, eps, torch.full((4,), t))
+    ab = float(sched.alphas_cumprod[t])
+    assert torch.allclose(sched.ddim_step(xt, eps, ab, 1.0, "epsilon", 1.0), x0, atol=1e-4)
+
+
+def test_flow_times_follow_pi0():
+    torch.manual_seed(0)
+    tau = flow_times(200_000, 1.5, 1.0, 0.999, "cpu")
+    assert 0 <= tau.min() and tau.max() <= 0.999
+    # E[1 - Beta(1.5, 1)] = 1 - 1.5 / 2.5 = 0.4: more mass near tau = 0 (noise)
+    assert tau.mean().item() == pytest.approx(0.999 * 0.4, abs=3e-3)
+    assert (tau < 0.5).float().mean().item() == pytest.approx(1 - (1 - 0.5 / 0.999) ** 1.5, abs=5e-3)
+    assert math.isfinite(tau.std().item())
+
+
+def test_inference_path_matches_training_path():
+    torch.manual_seed(0)
+    net = ConditionalUnet1D(3, 6, [16, 32, 64], 5, 8, 16)
+    x, t, g = torch.randn(2, 8, 3), torch.tensor([3, 70]), torch.randn(2, 6)
+    films = net.films(net.cond_embedding(t, g))
+    with torch.inference_mode():
+        fast = net.denoise(x, net.split_films(films))
+    assert torch.allclose(net(x, t, g), fast, atol=1e-5)
+    with torch.no_grad():  # a weight update invalidates the cached inference layout
+        net.down[0][0].block1.conv.weight.mul_(2.0)
+    with torch.inference_mode():
+        again = net.denoise(x, net.split_films(films))
+    assert torch.allclose(net(x, t, g), again, atol=1e-5) and not torch.allclose(fast, again)
+    with torch.no_grad():  # outside inference mode the same call takes the plain path
+        assert torch.allclose(net.denoise(x, net.split_films(films)), again, atol=1e-5)

@@ -1,0 +1,153 @@
+"""The policy interface: shapes, windows, the action queue, normalisation, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from policy_helpers import NAMES, table_stats, tiny_config
+
+from robo.errors import RoboError
+from robo.policy import POLICIES, delta_timestamps, make_policy
+from robo.policy.base import observation_to_batch
+from robo.policy.normalize import Normalizer
+from robo.train.synthetic import synthetic_features
+
+FEATS = synthetic_features(state_dim=4, action_dim=3, cameras=("top",), image_size=32)
+
+
+def batch_for(cfg, b=4):
+    dts = cfg.delta_timestamps(30, FEATS)
+    batch = {}
+    for key, deltas in dts.items():
+        shape = [3, 32, 32] if key.startswith("observation.images.") else FEATS[key]["shape"]
+        batch[key] = torch.rand(b, len(deltas), *shape)
+    batch["action_is_pad"] = torch.zeros(b, len(dts["action"]), dtype=torch.bool)
+    batch["task"] = ["move the point to the goal"] * b  # language must fit the interface
+    return batch
+
+
+def test_registry_names_and_typo():
+    assert POLICIES.names() == sorted(NAMES)
+    with pytest.raises(RoboError, match="did you mean 'diffusion'"):
+        POLICIES.get("difusion")
+
+
+def test_delta_timestamps_follow_the_config():
+    d = delta_timestamps(tiny_config("diffusion", n_obs_steps=2, horizon=8), 10, FEATS)
+    assert d["observation.state"] == [-0.1, 0.0]
+    assert d["observation.images.top"] == [-0.1, 0.0]
+    assert d["action"] == pytest.approx([k / 10 for k in range(-1, 7)])
+    d = delta_timestamps(tiny_config("act", horizon=8, cameras=[]), 10, FEATS)
+    assert d == {"observation.state": [0.0], "action": pytest.approx([k / 10 for k in range(8)])}
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("cameras", [[], None])
+def test_loss_and_chunk_shapes(name, cameras):
+    torch.manual_seed(0)
+    cfg = tiny_config(name, cameras=cameras)
+    policy = make_policy(cfg, FEATS, table_stats(FEATS))
+    assert policy.image_keys == ([] if cameras == [] else ["observation.images.top"])
+    loss, logs = policy.compute_loss(batch_for(cfg))
+    assert loss.ndim == 0 and torch.isfinite(loss)
+    loss.backward()
+    assert all(torch.isfinite(v).all() for v in logs.values())
+    obs = {"observation.state": torch.rand(2, 4), "observation.images.top": torch.rand(2, 3, 32, 32),
+           "task": ["go left", "go right"]}
+    chunk = policy.predict_action_chunk(obs)
+    assert chunk.shape == (2, policy.chunk_length, 3)
+    assert policy.chunk_length == (8 if name in ("bc", "act") else 8 - cfg.n_obs_steps + 1)
+    # a window of frames is accepted as well as a single frame
+    window = {k: v.unsqueeze(1).repeat(1, 3, *[1] * (v.ndim - 1)) for k, v in obs.items() if k != "task"}
+    assert policy.predict_action_chunk(window).shape == chunk.shape
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_select_action_queue(name, monkeypatch):
+    cfg = tiny_config(name, cameras=[])
+    policy = make_policy(cfg, FEATS, table_stats(FEATS))
+    calls = []
+    real = policy.predict_action_chunk
+
+    def spy(obs, generator=None):
+        calls.append({k: v.clone() for k, v in obs.items() if torch.is_tensor(v)})
+        return real(obs, generator)
+
+    monkeypatch.setattr(policy, "predict_action_chunk", spy)
+    states = [torch.full((1, 4), float(i)) for i in range(9)]
+    actions = [policy.select_action({"observation.state": s}) for s in states]
+    assert all(a.shape == (1, 3) for a in actions)
+    assert len(calls) == 3  # a chunk every n_action_steps = 4 calls
+    # the window handed to the chunk predictor is the last n_obs_steps frames
+    second = calls[1]["observation.state"]
+    assert second.shape == (1, cfg.n_obs_steps, 4)
+    assert second[0, -1, 0] == 4.0
+    if cfg.n_obs_steps == 2:
+        assert second[0, 0, 0] == 3.0
+    policy.reset()
+    policy.select_action({"observation.state": states[0]})
+    assert len(calls) == 4
+
+
+def test_act_temporal_ensembling_averages_overlapping_chunks(monkeypatch):
+    cfg = tiny_config("act", cameras=[], n_action_steps=1, temporal_ensemble_coeff=0.5)
+    policy = make_policy(cfg, FEATS, table_stats(FEATS))
+    chunks = iter([torch.arange(8.0).view(1, 8, 1).expand(1, 8, 3) + 10 * k for k in range(3)])
+    monkeypatch.setattr(policy, "predict_action_chunk", lambda obs, generator=None: next(chunks))
+    s = {"observation.state": torch.zeros(1, 4)}
+    assert torch.allclose(policy.select_action(s), torch.zeros(1, 3))
+    policy.select_action(s)
+    third = policy.select_action(s)
+    # proposals for step 2: chunk0[2]=2, chunk1[1]=11, chunk2[0]=20; weights exp(-0.5 i), oldest first
+    w = np.exp(-0.5 * np.arange(3))
+    assert third[0, 0].item() == pytest.approx(float((w * [2, 11, 20]).sum() / w.sum()), rel=1e-5)
+
+
+def test_set_execution_switches_act_to_temporal_ensembling():
+    policy = make_policy(tiny_config("act", cameras=[]), FEATS, table_stats(FEATS))
+    policy.set_execution(temporal_ensemble_coeff=0.01)
+    assert policy.config.n_action_steps == 1 and policy.config.temporal_ensemble_coeff == 0.01
+    assert policy.select_action({"observation.state": torch.zeros(1, 4)}).shape == (1, 3)
+    with pytest.raises(RoboError, match="act option"):
+        make_policy(tiny_config("bc", cameras=[]), FEATS, table_stats(FEATS)).set_execution(temporal_ensemble_coeff=0.1)
+    with pytest.raises(RoboError, match="n_action_steps"):
+        policy.set_execution(n_action_steps=99)
+
+
+@pytest.mark.parametrize("mode", ["mean_std", "min_max"])
+def test_normalizer_round_trip(mode):
+    feats = {"observation.state": {"dtype": "float32", "shape": [3]}}
+    stats = {"observation.state": {"mean": [1.0, -2.0, 0.5], "std": [2.0, 0.5, 1e-9],
+                                   "min": [0.0, -3.0, 0.5], "max": [4.0, -1.0, 0.5]}}
+    norm = Normalizer(feats, stats, {"STATE": mode})
+    x = torch.tensor([[3.0, -1.5, 0.5]])
+    y = norm.normalize("observation.state", x)
+    if mode == "min_max":
+        assert torch.allclose(y[0, :2], torch.tensor([0.5, 0.5]))
+    else:
+        assert torch.allclose(y[0, :2], torch.tensor([1.0, 1.0]))
+    assert torch.isfinite(y).all()  # a constant dimension stays finite
+    assert torch.allclose(norm.unnormalize("observation.state", y), x)
+    assert not dict(norm.state_dict())  # stats live in their own checkpoint file
+
+
+def test_missing_stats_and_bad_camera_are_user_errors():
+    stats = table_stats(FEATS)
+    del stats["action"]
+    with pytest.raises(RoboError, match="action"):
+        make_policy(tiny_config("bc"), FEATS, stats)
+    with pytest.raises(RoboError, match="policy.cameras"):
+        make_policy(tiny_config("bc", cameras=["wrist"]), FEATS, table_stats(FEATS))
+
+
+def test_observation_from_env_layout():
+    obs = {"observation.state": np.ones(4, np.float32),
+           "observation.images.top": np.full((32, 32, 3), 255, np.uint8)}
+    batch = observation_to_batch(obs, task="go")
+    assert batch["observation.images.top"].shape == (1, 3, 32, 32)
+    assert batch["observation.images.top"].max() == 1.0 and batch["task"] == ["go"]
+    policy = make_policy(tiny_config("bc"), FEATS, table_stats(FEATS))
+    # uint8 HWC frames straight from an env are accepted too
+    raw = {"observation.state": torch.ones(1, 4), "observation.images.top": torch.from_numpy(obs["observation.images.top"])[None]}
+    assert torch.allclose(policy.predict_action_chunk(raw), policy.predict_action_chunk(batch))

@@ -1,0 +1,107 @@
+"""Checkpoint folders: safetensors + JSON, identical actions after loading, clear errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from train_helpers import tiny
+
+from robo.errors import RoboError
+from robo.train import checkpoint as ckpt
+from robo.train.config import TrainConfig
+from robo.train.data import read_meta, windowed_dataset
+from robo.train.trainer import fit
+
+
+@pytest.fixture(scope="module")
+def trained(recorded, tmp_path_factory):
+    """Each policy trained for a few steps on state + camera."""
+    fps, features, stats = read_meta(recorded)
+    out = {}
+    for name in ("bc", "act", "diffusion", "flow"):
+        cfg = tiny(name)
+        folder = tmp_path_factory.mktemp(name) / "ckpt"
+        fit(cfg, TrainConfig(steps=6, batch_size=4, warmup_steps=1, log_every=3), windowed_dataset(
+            recorded, cfg.delta_timestamps(fps, features)), features=features, stats=stats, fps=fps,
+            out_dir=folder, dataset_info=ckpt.dataset_fingerprint(recorded), show_progress=False)
+        out[name] = folder
+    return out
+
+
+@pytest.mark.parametrize("name", ["bc", "act", "diffusion", "flow"])
+def test_save_load_gives_identical_actions(trained, recorded, name):
+    folder = trained[name]
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        [ckpt.CONFIG, ckpt.MODEL, ckpt.STATS, ckpt.STATE, ckpt.STATE_META])
+    a, b = ckpt.load_policy(folder), ckpt.load_policy(folder)
+    obs = {"observation.state": torch.randn(3, 4), "observation.images.top": torch.rand(3, 3, 32, 32)}
+    first = a.predict_action_chunk(obs, torch.Generator().manual_seed(7))
+    second = b.predict_action_chunk(obs, torch.Generator().manual_seed(7))
+    assert torch.equal(first, second)
+    if name in ("diffusion", "flow"):  # the noise seed matters, and is honoured
+        other = b.predict_action_chunk(obs, torch.Generator().manual_seed(8))
+        assert not torch.equal(first, other)
+    config = json.loads((folder / ckpt.CONFIG).read_text())
+    assert config["step"] == 6 and config["policy"]["name"] == name and config["fps"] == 30
+    assert len(config["dataset"]["meta_sha256"]) == 64
+    assert a.checkpoint_info["step"] == 6
+
+
+def test_ema_weights_are_served(trained):
+    from safetensors.torch import load_file
+
+    folder = trained["diffusion"]
+    served = load_file(str(folder / ckpt.MODEL))
+    state = load_file(str(folder / ckpt.STATE))
+    key = next(k for k in served if k.endswith("final_out.weight"))
+    assert not torch.equal(served[key], state[f"model/{key}"])  # EMA differs from the raw weights
+    assert torch.equal(served[key], state[f"ema/{key}"])
+
+
+def test_checkpoint_never_pickles(trained):
+    for folder in trained.values():
+        for path in folder.iterdir():
+            head = path.read_bytes()[:2]
+            assert head != b"\x80\x04" and head[:1] != b"\x80", path  # no pickle protocol header
+            assert path.suffix in (".json", ".safetensors")
+
+
+def test_missing_stats_or_weights_fail_with_the_file_name(trained, tmp_path):
+    import shutil
+
+    folder = tmp_path / "copy"
+    shutil.copytree(trained["bc"], folder)
+    (folder / ckpt.STATS).unlink()
+    with pytest.raises(RoboError, match="stats.safetensors"):
+        ckpt.load_policy(folder)
+    with pytest.raises(RoboError, match="config.json"):
+        ckpt.load_policy(tmp_path / "nothing")
+
+
+def test_feature_check_names_the_mismatch(trained):
+    policy = ckpt.load_policy(trained["bc"])
+    feats = dict(policy.features)
+    ckpt.check_features(policy.features, feats, [*policy.input_keys, "action"])
+    feats["observation.state"] = {"dtype": "float32", "shape": [7]}
+    with pytest.raises(RoboError, match=r"observation.state.*\[7\].*\[4\]"):
+        ckpt.check_features(policy.features, feats, [*policy.input_keys, "action"])
+    feats["observation.state"] = policy.features["observation.state"]
+    del feats["observation.images.top"]
+    with pytest.raises(RoboError, match="observation.images.top"):
+        ckpt.check_features(policy.features, feats, [*policy.input_keys])
+
+
+def test_dataset_fingerprint_reads_dvc_lock(recorded, tmp_path, monkeypatch):
+    monkeypatch.chdir(recorded.parent)
+    first = ckpt.dataset_fingerprint(recorded.name)
+    assert "dvc_md5" not in first
+    (recorded.parent / "dvc.lock").write_text(
+        f"schema: '2.0'\nstages:\n  stats:\n    cmd: robo stats\n    outs:\n    - path: {recorded.name}\n"
+        "      md5: 0123abcd.dir\n")
+    try:
+        assert ckpt.dataset_fingerprint(recorded.name)["dvc_md5"] == "0123abcd.dir"
+    finally:
+        (recorded.parent / "dvc.lock").unlink()
+    assert ckpt.dataset_fingerprint(recorded.name)["meta_sha256"] == first["meta_sha256"]
