@@ -65,11 +65,11 @@ stages:
     outs:
       - ${paths.dataset}
 
-  # One training run per policy the pipeline compares (report.policies: bc, act, diffusion, flow),
+  # One training run per policy the pipeline compares (pipeline.policies: bc, act, diffusion, flow),
   # from its preset in params.yaml's `policies` node. Each lists only its own preset, so tuning
-  # one policy retrains only that one; `-S 'report.policies=[diffusion],[flow]'` sweeps policies.
+  # one policy retrains only that one; `-S 'pipeline.policies=[diffusion],[flow]'` sweeps policies.
   train:
-    foreach: ${report.policies}
+    foreach: ${pipeline.policies}
     do:
       cmd: >-
         robo train --params params.yaml policy=${item}
@@ -93,7 +93,7 @@ stages:
             y: loss
 
   eval:
-    foreach: ${report.policies}
+    foreach: ${pipeline.policies}
     do:
       cmd: >-
         robo eval --params params.yaml
@@ -121,6 +121,7 @@ stages:
       - ${paths.evaluations}
       - robo/eval/report.py
     params:
+      - pipeline
       - report
     outs:
       - ${paths.report}/report.md:

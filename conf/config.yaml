@@ -1,5 +1,7 @@
 # The one configuration every stage reads. `robo compose` (and `dvc exp run`) turn it into
 # params.yaml. Group choices are overridable: `robo train policy=act train.steps=200`.
+# Values live here and in the groups' YAML; their types and meanings in the schemas
+# (robo <stage> --help lists them).
 defaults:
   - paths: default
   - env: obstacle
@@ -7,6 +9,7 @@ defaults:
   - teleop: scripted
   - policy: diffusion
   - tracking: local
+  - pipeline: default
   - calibrate: default
   - record: default
   - validate: default
@@ -15,8 +18,7 @@ defaults:
   - train: default
   - eval: default
   - report: default
-  - deploy: default
-  # The comparison pipeline trains every policy from one params.yaml: presets under policies.*
+  # The pipeline trains every policy of pipeline.policies from one params.yaml: presets under policies.*
   - policy@policies.bc: bc
   - policy@policies.act: act
   - policy@policies.diffusion: diffusion

@@ -18,7 +18,7 @@ import typer
 
 from robo.console import console, error, set_quiet, summary
 from robo.errors import RoboError
-from stages import STAGES
+from stages import stages
 
 app = typer.Typer(
     add_completion=False,
@@ -54,17 +54,7 @@ def load_config(overrides: list[str], params: Optional[Path]) -> Any:
     return validate(cfg)
 
 
-def _stage_command(name: str):
-    try:
-        stage = importlib.import_module(f"stages.{name}").stage
-    except ModuleNotFoundError as exc:
-        if exc.name != f"stages.{name}":
-            raise
-        from robo.stage import Stage, not_yet
-
-        stage = Stage(name, f"(stages/{name}.py is missing)")
-        stage.run(not_yet(name, f"stages/{name}.py is missing"))
-
+def _stage_command(name: str, stage):
     def command(
         overrides: Optional[list[str]] = OVERRIDES,
         cfg: bool = typer.Option(False, "--cfg", help="Print the resolved config as YAML and exit."),
@@ -103,11 +93,30 @@ def _stage_command(name: str):
         summary(f"robo {name}", figures)
 
     command.__doc__ = stage.help
-    app.command(name, help=stage.help, short_help=stage.help)(command)
+    app.command(name, help=stage.help, short_help=stage.help, cls=_with_parameters(stage))(command)
 
 
-for _name in STAGES:
-    _stage_command(_name)
+def _with_parameters(stage):
+    """A command class whose --help ends with the reference of every parameter the stage reads,
+    composed from conf/ only when help is asked for (outside a project: a pointer instead)."""
+    from typer.core import TyperCommand
+
+    class StageCommand(TyperCommand):
+        def format_epilog(self, ctx, formatter) -> None:
+            from robo.config.docs import parameters
+            from robo.project import find_root
+
+            try:
+                text = parameters(list(stage.params), find_root())
+            except RoboError as exc:
+                text = f"Parameters: run inside a robo project to list them ({exc})"
+            formatter.write("\n" + text + "\n")
+
+    return StageCommand
+
+
+for _name, _stage in stages().items():
+    _stage_command(_name, _stage)
 
 
 def _write_or_check(target: Path, text: str, check: bool, stale: str) -> None:

@@ -1,6 +1,10 @@
-"""What a stage is: a name, a one-line help, the config nodes it reads, and run(cfg).
+"""What a stage is: a verb, a one-line help, the config nodes it reads, the paths it writes, the
+schema of its own node, and `run(cfg)`.
 
-The CLI builds each `robo <stage>` command from this; the stage module stays thin.
+A stage module (`stages/<verb>.py`) declares `stage = Stage(...)` and decorates its `run`; the
+CLI builds `robo <verb>` from that. `run` turns the config into the typed arguments of the
+library entry named after the verb (e.g. `robo.train.train(...)`) and does the I/O that is the
+stage's own.
 """
 
 from __future__ import annotations
@@ -21,9 +25,9 @@ ALWAYS = ("paths", "tracking")
 class Stage:
     name: str
     help: str
-    params: list[str] = field(default_factory=list)
-    # paths.* keys the stage writes: a sweep gives each job its own copy of them
-    outputs: list[str] = field(default_factory=list)
+    params: list[str] = field(default_factory=list)  # config nodes it reads (its DVC params)
+    outputs: list[str] = field(default_factory=list)  # paths.* it writes (a sweep job gets its own)
+    config: type | None = None  # schema of the node named after the stage, if it has one
     fn: Callable[[DictConfig], Any] | None = None
 
     def run(self, fn: Callable[[DictConfig], Any]) -> Callable[[DictConfig], Any]:
@@ -48,23 +52,11 @@ class Stage:
         from robo import tracking
 
         if self.fn is None:
-            raise RuntimeError(f"stage {self.name} has no run function")
+            raise RuntimeError(f"stages/{self.name}.py decorates no run function with @stage.run")
         view = self.view(cfg)
         start = time.perf_counter()
         with tracking.stage_run(self.name, cfg, list(self.params), root):
-            figures = self.fn(view) or {}
-            figures = dict(figures)
+            figures = dict(self.fn(view) or {})
             figures.setdefault("wall_s", round(time.perf_counter() - start, 3))
             tracking.log_metrics(figures)
         return figures
-
-
-def not_yet(stage: str, issue: str) -> Callable[[DictConfig], Any]:
-    """run() of a stage whose issue has not landed: says so and fails."""
-
-    def run(cfg: DictConfig) -> Any:
-        from robo.errors import RoboError
-
-        raise RoboError(f"`robo {stage}` is not implemented yet ({issue})")
-
-    return run

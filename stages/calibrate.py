@@ -5,17 +5,21 @@ each joint to both limits) and writes paths.calibration/<robot.id>.json. Implaus
 (a joint that did not move, a range of a few ticks) are errors.
 """
 
+from robo.robot.config import CalibrateConfig
 from robo.stage import Stage
 
 stage = Stage(
     name="calibrate",
     help="Calibrate the robot's motors (homing offsets, drive modes, ranges); writes paths.calibration/<robot.id>.json.",
     params=["env", "robot", "calibrate"],
+    outputs=["calibration"],
+    config=CalibrateConfig,
 )
 
 
 @stage.run
 def run(cfg) -> dict:
+    from robo.config import typed
     from robo.robot.calibrate import calibrate
 
-    return calibrate(cfg)
+    return calibrate(typed(cfg.robot), typed(cfg.env), typed(cfg.calibrate), cfg.paths.calibration)

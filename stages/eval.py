@@ -6,6 +6,7 @@ episode length and policy latency per chunk; MP4 rollouts and, for `obstacle`, a
 the expert demonstrations and the policy's paths. Writes paths.evaluation/metrics.json.
 """
 
+from robo.eval.config import EvalConfig
 from robo.stage import Stage
 
 stage = Stage(
@@ -13,11 +14,14 @@ stage = Stage(
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
     params=["eval", "env"],
     outputs=["evaluation"],
+    config=EvalConfig,
 )
 
 
 @stage.run
-def run(cfg):
+def run(cfg) -> dict:
+    from robo.config import typed
     from robo.eval.evaluate import evaluate
 
-    return evaluate(cfg)
+    return evaluate(cfg.paths.checkpoint, typed(cfg.env), typed(cfg.eval), dataset=cfg.paths.dataset,
+                    out=cfg.paths.evaluation)

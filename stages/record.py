@@ -6,6 +6,7 @@ the robot (calibrated first: `robo calibrate`) driven by the teleop source (`scr
 gets that many; with record.resume=true they are appended after the existing ones.
 """
 
+from robo.dataset.config import RecordConfig
 from robo.stage import Stage
 
 stage = Stage(
@@ -14,11 +15,14 @@ stage = Stage(
           "records N episodes; with record.resume=true it appends N MORE to the existing dataset."),
     params=["env", "robot", "teleop", "record"],
     outputs=["raw_dataset"],
+    config=RecordConfig,
 )
 
 
 @stage.run
 def run(cfg) -> dict:
-    from robo.env.record import record
+    from robo.config import typed
+    from robo.dataset.record import record
 
-    return record(cfg)
+    return record(typed(cfg.env), typed(cfg.robot), typed(cfg.teleop), typed(cfg.record),
+                  dataset=cfg.paths.raw_dataset, calibration_dir=cfg.paths.calibration)

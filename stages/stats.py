@@ -5,25 +5,26 @@ channel on pixels/255 from sampled frames) and the per-episode stats, streaming 
 memory, from paths.annotated_dataset into the final version paths.dataset (training reads it).
 """
 
+from robo.dataset.config import StatsConfig
 from robo.stage import Stage
 
 stage = Stage(
     name="stats",
     help="Recompute dataset statistics into the final dataset version (paths.dataset).",
     params=["stats"],
+    outputs=["dataset"],
+    config=StatsConfig,
 )
 
 
 @stage.run
 def run(cfg) -> dict:
-    from pathlib import Path
-
     from robo import tracking
     from robo.dataset import layout
-    from robo.dataset.compute_stats import recompute_stats
+    from robo.dataset.stats import stats
 
     s = cfg.stats
-    summary = recompute_stats(cfg.paths.annotated_dataset, cfg.paths.dataset,
-                              image_samples_per_episode=s.image_samples_per_episode, bins=s.bins)
-    tracking.log_artifact(str(Path(cfg.paths.dataset) / layout.STATS))
+    summary = stats(cfg.paths.annotated_dataset, cfg.paths.dataset,
+                    image_samples_per_episode=s.image_samples_per_episode, bins=s.bins)
+    tracking.log_artifact(f"{cfg.paths.dataset}/{layout.STATS}")
     return summary

@@ -1,4 +1,4 @@
-"""Helpers shared by the test folders: a throwaway copy of the project, the real CLI."""
+"""Helpers shared by the test folders: configs from conf/, tiny policies, the real CLI, a throwaway project."""
 
 from __future__ import annotations
 
@@ -8,7 +8,46 @@ import subprocess
 import sys
 from pathlib import Path
 
+from robo.config import preset
+
 ROOT = Path(__file__).resolve().parents[1]
+
+__all__ = ["ROOT", "config", "copy_project", "preset", "robo", "robo_cmd", "run_stage", "tiny_policy", "TINY_VISION", "vision"]
+
+TINY_VISION = {"channels": [8, 16], "keypoints": 8, "feature_dim": 16}
+TINY = {
+    "bc": dict(hidden_dims=[64, 64], horizon=8, n_action_steps=4),
+    "act": dict(dim_model=32, n_heads=2, dim_feedforward=64, n_encoder_layers=1, n_vae_encoder_layers=1,
+                latent_dim=8, horizon=8, n_action_steps=4),
+    "diffusion": dict(down_dims=[16, 32], time_embed_dim=16, horizon=8, n_action_steps=4),
+    "flow": dict(down_dims=[16, 32], time_embed_dim=16, horizon=8, n_action_steps=4),
+}
+
+
+def tiny_policy(name: str, **values):
+    """Policy `name` from conf/ at a size that trains in seconds on one core."""
+    return preset("policy", name, **{**TINY[name], "vision": TINY_VISION, **values})
+
+
+def vision(**values):
+    """A camera-encoder config: conf/'s with these values changed."""
+    return preset("policy", "bc", vision=values).vision
+
+
+def config(tmp: Path, *overrides: str):
+    """The validated composed config, calibration and dataset paths under `tmp`, tracking off."""
+    from robo.config import compose, validate
+
+    base = [f"paths.calibration={tmp / 'cal'}", f"paths.raw_dataset={tmp / 'raw'}", "tracking.enabled=false"]
+    return validate(compose([*base, *overrides], root=ROOT))
+
+
+def run_stage(name: str, cfg):
+    """Run stage `name`'s `run` on a validated config in this process (no MLflow run)."""
+    from stages import stages
+
+    stage = stages()[name]
+    return stage.fn(stage.view(cfg))
 
 
 def copy_project(dest: Path) -> Path:
@@ -23,11 +62,12 @@ def copy_project(dest: Path) -> Path:
     return dest
 
 
+def robo_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "robo", *args]
+
+
 def robo(*args: str, cwd: Path, env: dict | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
     """Run the real `robo` CLI in a subprocess; returns the completed process (text output)."""
     full_env = {**os.environ, **(env or {})}
     full_env.pop("ROBO_PROJECT", None)
-    return subprocess.run(
-        [sys.executable, "-m", "robo", *args], cwd=cwd, env=full_env, capture_output=True,
-        text=True, timeout=timeout,
-    )
+    return subprocess.run(robo_cmd(*args), cwd=cwd, env=full_env, capture_output=True, text=True, timeout=timeout)

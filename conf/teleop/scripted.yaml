@@ -1,2 +1,1 @@
-# The task's scripted expert (random per episode, seeded from record.seed).
 name: scripted

@@ -3,13 +3,11 @@ defaults:
   - default
   - _self_
 
-steps: 100000           # optimiser steps in total
-batch_size: 64          # per device
+steps: 100000
 warmup_steps: 500
 precision: bf16-mixed   # mixed precision on recent GPUs
 deterministic: false    # fast (non-deterministic) CUDA kernels
 accelerator: gpu
-devices: auto
 num_workers: 8          # video decoding happens in the workers
 save_every: 5000
 log_every: 100

@@ -89,7 +89,7 @@ stages:
           x: step
           y: loss
       wdir: ../..
-    foreach: ${report.policies}
+    foreach: ${pipeline.policies}
   eval:
     do:
       cmd: robo eval --params pipelines/pick_place/params.yaml paths.checkpoint=${paths.checkpoints}/${item}
@@ -110,7 +110,7 @@ stages:
         - eval
         - env
       wdir: ../..
-    foreach: ${report.policies}
+    foreach: ${pipeline.policies}
   report:
     cmd: robo report --params pipelines/pick_place/params.yaml
     deps:
@@ -126,6 +126,7 @@ stages:
         cache: false
     params:
     - pipelines/pick_place/params.yaml:
+      - pipeline
       - report
     plots:
     - ${paths.report}/success.json:

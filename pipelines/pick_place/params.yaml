@@ -91,6 +91,12 @@ tracking:
   enabled: true
   uri: null
   experiment: robo
+pipeline:
+  policies:
+  - bc
+  - act
+  - diffusion
+  - flow
 calibrate:
   overwrite: true
   min_range_ticks: 200
@@ -154,14 +160,7 @@ eval:
   overlay_demos: 40
   device: cpu
 report:
-  policies:
-  - bc
-  - act
-  - diffusion
-  - flow
-deploy:
-  host: 127.0.0.1
-  port: 8765
+  title: Policy comparison
 policies:
   bc:
     name: bc

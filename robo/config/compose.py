@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import typing
 from pathlib import Path
+from typing import Any
 
 import yaml
 
 from omegaconf import DictConfig, OmegaConf
 
-from robo.config.schema import node_schema
 from robo.errors import ConfigError
 from robo.project import CONFIG_NAME, conf_dir, find_root
 from robo.registry import suggest
@@ -45,32 +47,36 @@ def _hydra_error(exc: Exception, overrides: list[str]) -> ConfigError:
 
 
 def suggest_key(full_key: str) -> str:
-    """' (did you mean 'train.batch_size'?)' from the schema of the node the key falls in."""
-    import dataclasses
+    """' (did you mean train.batch_size?)' from the schema(s) of the node the key falls in."""
+    from robo.config.schema import KINDS, PRESET_NODES, node_schema, registry, root_nodes
 
     parts = full_key.split(".")
-    schema = node_schema(parts[0])
-    if schema is None:
-        from robo.config.schema import NODES
-
-        return suggest(parts[0], list(NODES))
+    root = PRESET_NODES.get(parts[0], parts[0])
+    if root in KINDS:
+        reg = registry(root)
+        tables = [reg.config(n) for n in reg.names()]
+        if parts[0] in PRESET_NODES:
+            parts = parts[1:]  # policies.<preset>.key
+    else:
+        schema = node_schema(root)
+        if schema is None:
+            return suggest(parts[0], [*root_nodes(), *PRESET_NODES])
+        tables = [schema]
     fields: set[str] = set()
-    tables = list(schema.values()) if isinstance(schema, dict) else [schema]
     for dc in tables:
-        for depth, part in enumerate(parts[1:-1], start=1):
-            f = {x.name: x for x in dataclasses.fields(dc)}.get(part)
-            dc = f.type if f is not None and dataclasses.is_dataclass(f.type) else None
+        for part in parts[1:-1]:
+            kind = typing.get_type_hints(dc).get(part)
+            dc = kind if dataclasses.is_dataclass(kind) else None
             if dc is None:
                 break
         if dc is not None and dataclasses.is_dataclass(dc):
             fields |= {x.name for x in dataclasses.fields(dc)}
     if not fields:
         return ""
-    prefix = ".".join(parts[:-1])
+    prefix = ".".join(full_key.split(".")[:-1])
     hint = suggest(parts[-1], sorted(fields))
     if "did you mean" in hint:
-        name = hint.split("'")[1]
-        return f" (did you mean {prefix}.{name}?)"
+        return f" (did you mean {prefix}.{hint.split(chr(39))[1]}?)"
     return f" (valid keys under {prefix}: {', '.join(sorted(fields))})"
 
 
@@ -151,3 +157,20 @@ def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
         node[parts[-1]] = yaml.safe_load(value) if value != "" else ""
     OmegaConf.resolve(cfg)
     return cfg
+
+
+def preset(group: str, option: str | None = None, root: Path | None = None, **values) -> Any:
+    """The typed config of one node as conf/ composes it, with some values changed:
+    `preset("policy", "act", horizon=8, vision={"channels": [8, 16]})`. For library users and
+    tests: values come from conf/, so nothing in Python repeats them."""
+    from robo.config.schema import KINDS, node_schema
+    from robo.config.validate import check_node, typed
+
+    cfg = compose([f"{group}={option}"] if option else [], root)
+    if group not in cfg:
+        raise ConfigError(f"no config node {group!r}{suggest(group, list(cfg))}")
+    node = OmegaConf.merge(cfg[group], values) if values else cfg[group]
+    schema = node_schema(group, node)
+    if schema is None and group in KINDS:
+        raise ConfigError(f"{group} node has no `name`")
+    return typed(check_node(group, node, schema))

@@ -1,71 +1,147 @@
-"""Typed schemas of the composed configuration.
+"""Typed schemas of the composed configuration: types and meanings here, values in conf/.
 
-Each domain owns the schema of its groups in a light module (`robo/<domain>/config.py`, no
-torch or mujoco imports). A group whose variants differ (env, robot, teleop, policy) maps the
-node's `name` to a dataclass. Root-level nodes owned by the spine live here.
+A schema is a dataclass whose fields are declared with `param("meaning")`: a type and a
+one-line doc, **no default**. Every value lives in exactly one place, the YAML under conf/
+(composition fails when a YAML leaves a field out), so a default cannot exist twice and drift.
+`robo <stage> --help` prints each field with its type, its value from conf/ and its doc.
+Checks that types cannot express (`choices`, `min`, or a `check()` method across fields) run when
+the composed config is validated, before any stage works.
+
+Root nodes: the spine's own (`paths`, `tracking`, `pipeline`, below), one per plugin kind
+(`env`, `robot`, `teleop`, `policy`: the plugin named by the node's `name` owns its schema, see
+robo/registry.py), and one per stage (each `Stage` names its schema, see robo/stage.py).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from robo.registry import load_object
+
+def param(doc: str, *, choices: tuple | None = None, min: float | None = None) -> Any:  # noqa: A002
+    """A schema field: its meaning (shown by --help), optional allowed values or lower bound."""
+    return field(metadata={"doc": doc, "choices": choices, "min": min})
+
+
+class Invalid(ValueError):
+    """A field value the schema rejects; validation turns it into a one-line ConfigError."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key, self.message = key, message
 
 
 @dataclass
-class PathsConfig:
-    root: str = "data"
-    reports: str = "reports"
-    calibration: str = "data/calibration"
-    raw_dataset: str = "data/raw"
-    validation: str = "reports/validate.json"
-    annotated_dataset: str = "data/annotated"
-    dataset: str = "data/dataset"
-    checkpoints: str = "data/checkpoints"
-    checkpoint: str = "data/checkpoints/diffusion"
-    evaluations: str = "reports/eval"
-    evaluation: str = "reports/eval/diffusion"
-    report: str = "reports/report"
+class Schema:
+    """Base of every schema: checks `choices` and `min` of each field, then `check()`."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            choices, low = f.metadata.get("choices"), f.metadata.get("min")
+            if choices is not None and value not in choices:
+                raise Invalid(f.name, f"{value!r} is not one of {', '.join(map(str, choices))}")
+            if low is not None and value is not None and value < low:
+                raise Invalid(f.name, f"{value} must be >= {low}")
+        self.check()
+
+    def check(self) -> None:
+        """Constraints across fields: raise Invalid(field, message)."""
+
+
+def docs(schema: type) -> list[tuple[str, Any, str]]:
+    """(dotted field name, type, doc) of a schema, nested schemas flattened."""
+    import typing
+
+    hints = typing.get_type_hints(schema)
+    out = []
+    for f in dataclasses.fields(schema):
+        kind = hints.get(f.name, f.type)
+        if dataclasses.is_dataclass(kind):
+            out += [(f"{f.name}.{k}", t, d) for k, t, d in docs(kind)]
+        else:
+            out.append((f.name, kind, f.metadata.get("doc", "")))
+    return out
+
+
+def defaults_of(schema: type) -> dict[str, Any]:
+    """Fields that carry a default (none should: values belong to conf/); name -> default."""
+    out = {}
+    for f in dataclasses.fields(schema):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            out[f.name] = f.default_factory()
+    return out
 
 
 @dataclass
-class TrackingConfig:
-    enabled: bool = True
-    uri: Optional[str] = None  # null: embedded SQLite store inside the project
-    experiment: str = "robo"
+class PathsConfig(Schema):
+    root: str = param("datasets and checkpoints (DVC-tracked outputs) go below this folder")
+    reports: str = param("reports and metrics go below this folder")
+    calibration: str = param("calibrate writes one JSON per robot id here")
+    raw_dataset: str = param("record writes the dataset as recorded here")
+    validation: str = param("validate writes its JSON report here (a DVC metric)")
+    annotated_dataset: str = param("annotate writes the version with tasks set here")
+    dataset: str = param("stats writes the final version (with meta/stats.json) here; train reads it")
+    checkpoints: str = param("train writes one checkpoint folder per policy below this")
+    checkpoint: str = param("the checkpoint folder of this run (train writes, eval and deploy read)")
+    evaluations: str = param("eval writes one folder per policy below this")
+    evaluation: str = param("eval writes metrics, episodes and rollouts of this run here")
+    report: str = param("report writes its table, metrics JSON and bar chart here")
 
 
-# Root nodes: name → dataclass, or 'module:Attr' of a dataclass, or of a {name: dataclass} table
-# for groups whose variants are picked by the node's `name` key.
-NODES: dict[str, Any] = {
-    "paths": PathsConfig,
-    "tracking": TrackingConfig,
-    "env": "robo.env.config:ENV_SCHEMAS",
-    "robot": "robo.robot.config:ROBOT_SCHEMAS",
-    "teleop": "robo.env.config:TELEOP_SCHEMAS",
-    "policy": "robo.policy.config:POLICY_SCHEMAS",
-    "calibrate": "robo.robot.config:CalibrateConfig",
-    "record": "robo.env.config:RecordConfig",
-    "validate": "robo.dataset.config:ValidateConfig",
-    "annotate": "robo.dataset.config:AnnotateConfig",
-    "stats": "robo.dataset.config:StatsConfig",
-    "train": "robo.train.config:TrainConfig",
-    "eval": "robo.eval.config:EvalConfig",
-    "report": "robo.eval.config:ReportConfig",
-    "deploy": "robo.deploy.config:DeployConfig",
+@dataclass
+class TrackingConfig(Schema):
+    enabled: bool = param("log every stage run to MLflow")
+    uri: Optional[str] = param("MLflow tracking URI; null: the embedded SQLite store in <project>/.robo")
+    experiment: str = param("MLflow experiment name")
+
+
+@dataclass
+class PipelineConfig(Schema):
+    policies: list[str] = param("policies the DVC pipeline trains, evaluates and compares, in table "
+                                "order; each from its preset under `policies`")
+
+
+# Root nodes of the spine; plugin kinds map to their registry ('module:NAME', imported lazily).
+SPINE: dict[str, type] = {"paths": PathsConfig, "tracking": TrackingConfig, "pipeline": PipelineConfig}
+KINDS: dict[str, str] = {
+    "env": "robo.env:ENVS",
+    "robot": "robo.robot:ROBOTS",
+    "teleop": "robo.teleop:TELEOPS",
+    "policy": "robo.policy:POLICIES",
 }
-
-# Nodes holding several presets of one group, e.g. `policies: {bc: <policy>, act: <policy>}`
-# for the comparison pipeline: each value validates like the group named here.
+# Nodes holding several presets of one kind, e.g. `policies: {bc: <policy>, act: <policy>}` for
+# the comparison pipeline: each value validates like the kind named here.
 PRESET_NODES: dict[str, str] = {"policies": "policy"}
 
 
-def node_schema(node: str) -> Any:
-    """The dataclass, or {name: dataclass} table, for a root node; None when unknown."""
-    target = NODES.get(node)
-    if target is None and node in PRESET_NODES:
-        target = NODES[PRESET_NODES[node]]
-    if isinstance(target, str):
-        target = load_object(target)
-    return target
+def registry(kind: str):
+    import importlib
+
+    module, _, attr = KINDS[kind].partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def stage_schemas() -> dict[str, type]:
+    """Stage name -> the schema of its config node (stages without options have none)."""
+    from stages import stages
+
+    return {name: s.config for name, s in stages().items() if s.config is not None}
+
+
+def root_nodes() -> list[str]:
+    return [*SPINE, *KINDS, *stage_schemas()]
+
+
+def node_schema(key: str, value: Any = None) -> type | None:
+    """The schema of root node `key` (for a plugin kind: of the plugin `value.name`); None if unknown."""
+    kind = PRESET_NODES.get(key, key)
+    if kind in SPINE:
+        return SPINE[kind]
+    if kind in KINDS:
+        name = value.get("name") if hasattr(value, "get") else None
+        return registry(kind).config(str(name)) if name is not None else None
+    return stage_schemas().get(kind)

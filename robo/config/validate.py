@@ -1,4 +1,4 @@
-"""Validate a composed config against the dataclass schemas, with one-line errors."""
+"""Validate a composed config against the schemas, with one-line errors; typed views of nodes."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, ValidationError
 
-from robo.config.schema import NODES, PRESET_NODES, node_schema
-from robo.errors import ConfigError
+from robo.config.schema import PRESET_NODES, Invalid, node_schema, root_nodes
+from robo.errors import ConfigError, RoboError
 from robo.registry import suggest
 
 
@@ -17,53 +17,89 @@ def _fields(dc: Any) -> list[str]:
     return [f.name for f in dataclasses.fields(dc)]
 
 
-def _check_node(key: str, value: Any, schema: Any) -> DictConfig:
-    if isinstance(schema, dict):  # variants chosen by the node's `name`
-        if not isinstance(value, DictConfig) or "name" not in value:
-            raise ConfigError(f"config node {key} needs a `name` (one of: {', '.join(sorted(schema))})")
-        name = value.name
-        if name not in schema:
-            raise ConfigError(f"unknown {key}.name '{name}'{suggest(str(name), sorted(schema))}")
-        schema = schema[name]
+def _where(key: str) -> str:
+    group = PRESET_NODES.get(key.split(".")[0], key.split(".")[0])
+    return f"conf/{group}/"
+
+
+def check_node(key: str, value: Any, schema: type | None) -> DictConfig:
+    """The node merged onto its schema: unknown keys, wrong types, missing values and the
+    schema's own checks are ConfigErrors naming the key."""
+    if schema is None:
+        raise ConfigError(f"config node {key} needs a `name` (the plugin to use)")
     if not isinstance(value, DictConfig):
         raise ConfigError(f"config node {key} must be a mapping, got {type(value).__name__}")
     try:
         typed = OmegaConf.merge(OmegaConf.structured(schema), value)
     except ConfigKeyError as exc:
         full = f"{key}.{exc.full_key}" if exc.full_key else key
-        parent_dc = exc.object_type if dataclasses.is_dataclass(exc.object_type) else schema
-        bad = str(exc.key)
-        hint = suggest(bad, _fields(parent_dc))
+        parent = exc.object_type if dataclasses.is_dataclass(exc.object_type) else schema
+        hint = suggest(str(exc.key), _fields(parent))
         if "did you mean" in hint:
             hint = f" (did you mean {full.rsplit('.', 1)[0]}.{hint.split(chr(39))[1]}?)"
         raise ConfigError(f"unknown key {full}{hint}") from None
     except ValidationError as exc:
         full = f"{key}.{exc.full_key}" if exc.full_key else key
-        want = getattr(exc, "ref_type", None) or getattr(exc, "object_type", None)
-        msg = str(exc).splitlines()[0]
-        raise ConfigError(f"bad value for {full}: {msg}") from None
+        raise ConfigError(f"bad value for {full}: {str(exc).splitlines()[0]}") from None
     except OmegaConfBaseException as exc:
         raise ConfigError(f"invalid config node {key}: {str(exc).splitlines()[0]}") from None
+    missing = sorted(OmegaConf.missing_keys(typed))
+    if missing:
+        raise ConfigError(f"{key}.{missing[0]} has no value: every value lives in conf/; set it in "
+                          f"the YAML under {_where(key)}")
+    try:
+        OmegaConf.to_object(typed)  # the schema's checks (Schema.__post_init__)
+    except Invalid as exc:
+        bad = OmegaConf.select(typed, exc.key, default=None)
+        raise ConfigError(f"bad value {key}.{exc.key}={bad}: {exc.message}") from None
     return typed
 
 
 def validate(cfg: DictConfig) -> DictConfig:
-    """Return the typed config; raise ConfigError naming the first bad key, type or choice."""
-    known = list(NODES) + list(PRESET_NODES)
+    """The typed config; ConfigError naming the first bad key, type, value or choice."""
+    nodes = root_nodes()
+    known = [*nodes, *PRESET_NODES]
     for key in cfg:
         if key not in known:
             raise ConfigError(f"unknown config node '{key}'{suggest(str(key), known)}")
-    missing = [k for k in NODES if k not in cfg]
+    missing = [k for k in nodes if k not in cfg]
     if missing:
         raise ConfigError(f"config is missing node(s) {', '.join(missing)}: check conf/config.yaml defaults")
     out: dict[str, Any] = {}
     for key in cfg:
-        schema = node_schema(str(key))
         value = cfg[key]
-        if key in PRESET_NODES:
-            out[key] = {name: _check_node(f"{key}.{name}", sub, schema) for name, sub in value.items()}
-        else:
-            out[key] = _check_node(str(key), value, schema)
+        try:
+            if key in PRESET_NODES:
+                out[key] = {name: check_node(f"{key}.{name}", sub, node_schema(key, sub))
+                            for name, sub in value.items()}
+            else:
+                out[key] = check_node(str(key), value, node_schema(str(key), value))
+        except RoboError as exc:  # an unknown plugin name
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(f"{key}.name: {exc}") from None
     typed = OmegaConf.create(out)
     OmegaConf.set_struct(typed, True)
     return typed
+
+
+def typed(node: Any) -> Any:
+    """A validated config node as its schema dataclass (plain Python values, fast attribute access)."""
+    if dataclasses.is_dataclass(node):
+        return node
+    if not OmegaConf.is_config(node) or not dataclasses.is_dataclass(OmegaConf.get_type(node)):
+        raise TypeError("typed() needs a node of a validated config (see robo.config.validate)")
+    return OmegaConf.to_object(node)
+
+
+def plugin_config(kind: str, cfg: Any) -> Any:
+    """The typed config of a plugin kind (env, robot, teleop, policy) from a validated node, a
+    schema instance, or a plain mapping such as a checkpoint's config.json (checked like a node)."""
+    from robo.config.schema import registry
+
+    if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
+        return cfg
+    if OmegaConf.is_config(cfg) and dataclasses.is_dataclass(OmegaConf.get_type(cfg)):
+        return typed(cfg)
+    node = cfg if OmegaConf.is_config(cfg) else OmegaConf.create(dict(cfg))
+    return typed(check_node(kind, node, registry(kind).config(str(node.get("name")))))

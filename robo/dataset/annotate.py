@@ -15,14 +15,17 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robo import atomic
 from robo.dataset import layout
+from robo.dataset.config import AnnotateConfig
 from robo.dataset import meta as mt
-from robo.dataset import stats as st
+from robo.dataset import statistics as st
 from robo.dataset.reader import DatasetMeta
 from robo.dataset.versions import write_version
 from robo.errors import RoboError
 
 SOURCES = ("recorded", "file", "template")
+REPORT = "meta/annotation_report.json"
 
 
 def read_annotation_file(path) -> dict[int, str]:
@@ -111,8 +114,9 @@ def plan(meta: DatasetMeta, source: str, file=None, template: str | None = None)
             for ep in range(n)}
 
 
-def annotate(src, dst, source: str = "recorded", file=None, template: str | None = None) -> dict:
-    """Write the annotated version at `dst`; returns a summary including per-episode changes."""
+def annotate(src: str | Path, dst: str | Path, options: AnnotateConfig) -> dict:
+    """Write the annotated version at `dst` (with REPORT, what changed); returns its summary."""
+    source, file, template = options.source, options.file, options.template
     meta = DatasetMeta(src)
     if meta.total_episodes == 0:
         raise RoboError(f"{meta.root}: the dataset has no episodes to annotate")
@@ -158,7 +162,27 @@ def annotate(src, dst, source: str = "recorded", file=None, template: str | None
     if "task_index" in agg:
         stats["task_index"] = agg["task_index"]
     counts = write_version(meta, dst, episodes, tasks, meta.info, stats, rewrite_data=data_tables.get)
-    return {"source": source, "episodes": meta.total_episodes, "episodes_changed": len(changes),
+    summary = {"source": source, "episodes": meta.total_episodes, "episodes_changed": len(changes),
             "tasks_before": len(meta.tasks), "tasks_after": len(tasks), "files_linked": counts["linked"],
             "files_copied": counts["copied"], "files_rewritten": counts["rewritten"],
             "changes": changes, "tasks": tasks}
+    # What changed, kept with the new version (LeRobot ignores extra files in meta/).
+    atomic.write_json(Path(dst) / REPORT, {k: summary[k] for k in sorted(summary)})
+    return summary
+
+
+def print_changes(summary: dict, limit: int = 20) -> None:
+    """A table of the first episodes whose task changed."""
+    from rich.table import Table
+
+    from robo.console import console
+
+    if not summary["changes"]:
+        return
+    table = Table(title=f"annotate ({summary['source']}): {summary['episodes_changed']} of "
+                  f"{summary['episodes']} episodes changed")
+    for col in ("episode", "before", "after"):
+        table.add_column(col)
+    for c in summary["changes"][:limit]:
+        table.add_row(str(c["episode"]), "; ".join(c["before"]), "; ".join(c["after"]))
+    console.print(table)

@@ -1,30 +1,48 @@
-"""Schemas of the `validate`, `annotate` and `stats` config nodes (light: no pyarrow import)."""
+"""Schemas of the `record`, `validate`, `annotate` and `stats` nodes (light: no pyarrow import)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Optional
 
-
-@dataclass
-class ValidateConfig:
-    dataset: str = "data/raw"  # the dataset folder to check (default ${paths.raw_dataset})
-    check_videos: bool = True  # decode every video frame (count, timestamps, resolution)
-    tolerance_s: float = 1e-4  # allowed timestamp error, seconds (LeRobot's tolerance_s)
-    stats_rtol: float = 1e-4  # relative tolerance of stats.json min/max against the data
-    # Calibration JSON to check joint limits against (conf: ${paths.calibration}/${robot.id}.json); null = skip
-    calibration: Optional[str] = None
-    calibration_margin: float = 0.0  # widen the calibrated ranges by this fraction of each range
+from robo.config.schema import Schema, param
 
 
 @dataclass
-class AnnotateConfig:
-    source: str = "recorded"  # recorded | file | template
-    file: Optional[str] = None  # source=file: YAML ({episode: task}) or CSV (episode,task)
-    template: Optional[str] = None  # source=template: e.g. "go {side} around the obstacle"
+class RecordConfig(Schema):
+    episodes: int = param("episodes THIS run records; with resume=true, N MORE are appended", min=1)
+    seed: int = param("base seed: episode k, take a gets SeedSequence([seed, k, a])")
+    resume: bool = param("append to the dataset at paths.raw_dataset instead of creating it")
+    overwrite: bool = param("delete an existing dataset at paths.raw_dataset first")
+    discard_failed: bool = param("drop failed expert takes and record the episode again")
+    max_attempts: int = param("takes per episode before giving up with an error", min=1)
+    realtime: bool = param("pace the loop to the wall clock (else as fast as the sim runs)")
+    video_codec: str = param("camera videos: h264, or libsvtav1 (AV1, LeRobot's default)",
+                             choices=("h264", "libx264", "libsvtav1"))
 
 
 @dataclass
-class StatsConfig:
-    image_samples_per_episode: int = 20  # frames per episode sampled for image stats
-    bins: int = 4096  # histogram bins per dimension for the dataset-wide quantiles
+class ValidateConfig(Schema):
+    dataset: str = param("the dataset folder to check")
+    check_videos: bool = param("decode every video frame (count, timestamps, resolution vs. data)")
+    tolerance_s: float = param("allowed timestamp error in seconds (LeRobot's tolerance_s)", min=0.0)
+    stats_rtol: float = param("relative tolerance of meta/stats.json min/max against the data", min=0.0)
+    calibration: Optional[str] = param("calibration JSON for the joint-limit check (from robo calibrate); "
+                                       "null: skip")
+    calibration_margin: float = param("widen each calibrated range by this fraction of it", min=0.0)
+
+
+@dataclass
+class AnnotateConfig(Schema):
+    source: str = param("where tasks come from: recorded (keep them) | file | template",
+                        choices=("recorded", "file", "template"))
+    file: Optional[str] = param("source=file: YAML ({episode: task}) or CSV (header episode,task); "
+                                "unlisted episodes keep their task")
+    template: Optional[str] = param("source=template: format string over episode metadata, "
+                                    "e.g. 'go {side} around the obstacle'")
+
+
+@dataclass
+class StatsConfig(Schema):
+    image_samples_per_episode: int = param("frames per episode sampled for the per-channel image stats", min=1)
+    bins: int = param("histogram bins per dimension for the dataset-wide quantiles", min=2)

@@ -1,4 +1,4 @@
-"""LeRobot v3.0 folder layout: paths, info.json, Arrow schemas and durable (atomic) file writes."""
+"""LeRobot v3.0 folder layout: paths, info.json, Arrow schemas; durable writes go through robo.atomic."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robo import atomic
 from robo.errors import RoboError
 
 CODEBASE_VERSION = "v3.0"
@@ -70,47 +71,13 @@ def numeric_keys(features: dict) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- durable writes
-def fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def tmp_path(path: Path) -> Path:
-    """Hidden temporary sibling: not matched by LeRobot's `*.parquet` / `*.mp4` globs."""
-    return path.with_name(f".{path.name}.tmp")
-
-
-def commit_file(tmp: Path, path: Path) -> None:
-    """fsync a written temporary file, then atomically rename it over `path`."""
-    fd = os.open(tmp, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-    os.replace(tmp, path)
-    fsync_dir(path.parent)
-
-
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tmp_path(path)
-    with open(tmp, "wb") as f:
-        f.write(data)
-    commit_file(tmp, path)
-
-
 def write_json_atomic(path: Path, obj: Any) -> None:
-    write_bytes_atomic(path, (json.dumps(obj, indent=2) + "\n").encode())
+    atomic.write_json(path, obj)
 
 
 def write_parquet_atomic(path: Path, table: pa.Table) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tmp_path(path)
-    pq.write_table(table, tmp, compression="snappy")
-    commit_file(tmp, path)
+    with atomic.writing(path) as tmp:
+        pq.write_table(table, tmp, compression="snappy")
 
 
 def read_json(path: Path) -> Any:
@@ -242,17 +209,3 @@ def link_or_copy(src: Path, dst: Path) -> str:
     except OSError:
         shutil.copy2(src, dst)
         return "copy"
-
-
-def replace_dir(tmp: Path, dst: Path) -> None:
-    """Move a finished output folder into place (removing an older version first)."""
-    if dst.exists():
-        old = dst.with_name(f".{dst.name}.old")
-        if old.exists():
-            shutil.rmtree(old)
-        os.replace(dst, old)
-        os.replace(tmp, dst)
-        shutil.rmtree(old)
-    else:
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(tmp, dst)

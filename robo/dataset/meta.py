@@ -10,7 +10,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from robo.dataset import layout
-from robo.dataset import stats as st
+from robo.dataset import statistics as st
 from robo.errors import RoboError
 
 # pandas metadata so `pd.read_parquet(tasks.parquet)` (LeRobot) gets the `task` index back.

@@ -11,9 +11,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robo import atomic
 from robo.dataset import layout
+from robo.dataset.config import ValidateConfig
 from robo.dataset import meta as mt
-from robo.dataset import stats as st
+from robo.dataset import statistics as st
+from robo.env.config import TaskConfig
 from robo.errors import RoboError
 
 CHECKS = ("info", "tasks", "episodes", "data", "timestamps", "finite", "task_index", "videos",
@@ -409,6 +412,43 @@ def _check_stats(rep, root, features, episodes, data_stats, rtol) -> None:
                               f"{ref[j]:.6g} (stale stats: run robo stats)")
     if episodes and not any(c.startswith("stats/") for c in episodes[0]):
         rep.warn("stats", "meta/episodes: no per-episode stats columns")
+
+
+def validate(options: ValidateConfig, env: TaskConfig | None = None) -> dict:
+    """`robo validate`: check the dataset `options.dataset`; joint limits against the calibration
+    file (in the units of task `env`'s motors) when one is given."""
+    limits = None
+    if options.calibration:
+        limits = load_calibration(options.calibration, _motor_specs(env), options.calibration_margin)
+    return validate_dataset(options.dataset, check_videos=options.check_videos, calibration=limits,
+                            tolerance_s=options.tolerance_s, stats_rtol=options.stats_rtol)
+
+
+def _motor_specs(env: TaskConfig | None) -> dict | None:
+    """(mid, ticks_per_unit) per motor from the task's robot description, if the sim is there."""
+    if env is None:
+        return None
+    try:
+        from robo.env import make_env
+        from robo.robot.sim.robot import motor_specs
+    except ImportError:
+        return None
+    task = make_env(env)
+    try:
+        return {s.name: (s.mid, s.ticks_per_unit) for s in motor_specs(task)}
+    finally:
+        task.close()
+
+
+def save_report(report: dict, path: str | Path) -> None:
+    atomic.write_json(path, report)
+
+
+def print_report(report: dict) -> None:
+    from robo.console import console
+
+    for table in render(report):
+        console.print(table)
 
 
 def raise_on_errors(report: dict) -> None:

@@ -10,6 +10,7 @@ from typing import Callable
 
 import pyarrow as pa
 
+from robo import atomic
 from robo.dataset import layout
 from robo.dataset import meta as mt
 from robo.dataset.reader import DatasetMeta
@@ -46,7 +47,7 @@ def write_version(src: DatasetMeta, dst, episodes: list[dict], tasks: list[str],
         mt.write_episodes(tmp, episodes)
         mt.write_stats(tmp, stats)
         layout.write_json_atomic(tmp / layout.INFO, mt.refresh_info(info, episodes, len(tasks)))
-        layout.replace_dir(tmp, dst)
+        atomic.replace_dir(tmp, dst)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -24,9 +24,10 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from robo import atomic
 from robo.dataset import layout
 from robo.dataset import meta as mt
-from robo.dataset import stats as st
+from robo.dataset import statistics as st
 from robo.dataset import video as vid
 from robo.errors import RoboError
 
@@ -324,11 +325,11 @@ class DatasetWriter:
         dst = self.root / layout.video_path(key, *loc)
         dst.parent.mkdir(parents=True, exist_ok=True)
         if frames == 0:
-            layout.commit_file(staged, dst)
+            atomic.commit(staged, dst)
         else:
-            tmp = layout.tmp_path(dst)
+            tmp = atomic.tmp_path(dst)
             vid.concat_videos([(dst, frames), (staged, n)], tmp, self.fps)
-            layout.commit_file(tmp, dst)
+            atomic.commit(tmp, dst)
             staged.unlink(missing_ok=True)
         self.video_file[key], self.video_frames[key] = loc, frames + n
         return {f"videos/{key}/chunk_index": loc[0], f"videos/{key}/file_index": loc[1],
@@ -412,9 +413,9 @@ def recover(root: Path) -> dict:
                 path.unlink()
                 fixed["deleted"].append(rel)
             elif vid.probe(path)["frames"] > keep[rel]:
-                tmp = layout.tmp_path(path)
+                tmp = atomic.tmp_path(path)
                 vid.concat_videos([(path, keep[rel])], tmp, int(info["fps"]))
-                layout.commit_file(tmp, path)
+                atomic.commit(tmp, path)
                 fixed["truncated"].append(rel)
     used = {t for r in rows for t in r["tasks"]}
     if any(t not in used for t in tasks):  # a task written by the interrupted save only

@@ -1,29 +1,21 @@
-"""Simulated tasks (MuJoCo, gymnasium Env API), scripted experts and the recording loop.
+"""Simulated tasks (MuJoCo, gymnasium Env API) with their scripted experts, one package each
+(`robo/env/<task>/`), chosen by `env.name` and imported lazily.
 
 `make_env(cfg.env)` builds a task; mujoco is imported only then, so importing this package
-stays cheap. MUJOCO_GL defaults to egl (headless software rendering).
+stays cheap. Shared parts: `base` (MujocoTask), `config` (TaskConfig), `render`, `ik`.
 """
 
 from __future__ import annotations
 
-import os
+from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("LP_NUM_THREADS", "0")  # see robo/env/render.py
+from robo.registry import Registry
 
-_TASKS = {
-    "obstacle": "robo.env.obstacle:ObstacleEnv",
-    "pick_place": "robo.env.pick_place:PickPlaceEnv",
-}
+ENVS = Registry("env", __name__)
 
 
-def task_names() -> list[str]:
-    return sorted(_TASKS)
+def make_env(cfg: Any, fast_visual: bool = True):
+    """The gymnasium Env of an env node (validated node or schema instance; `name` picks the task)."""
+    from robo.config.validate import plugin_config
 
-
-def make_env(cfg, fast_visual: bool = True):
-    """The gymnasium Env of config node `cfg` (its `name` picks the task)."""
-    from robo.registry import Registry
-
-    cls = Registry("env", _TASKS).get(str(cfg.name))
-    return cls(cfg, fast_visual=fast_visual)
+    return plugin_config("env", cfg).build(fast_visual=fast_visual)

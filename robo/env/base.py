@@ -2,42 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import is_dataclass
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from robo.dataset.features import video_feature
+from robo.dataset.features import image_key, video_feature
 from robo.errors import RoboError
 from robo.env.render import CameraRenderer
-
-
-def plain_config(cfg: Any) -> Any:
-    """The env node as its schema dataclass: OmegaConf attribute access costs ~20 us, too much
-    inside a 300 frames/s loop."""
-    if is_dataclass(cfg):
-        return cfg
-    from omegaconf import OmegaConf
-
-    from robo.env.config import ENV_SCHEMAS
-
-    values = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else dict(cfg)
-    schema = ENV_SCHEMAS.get(values.get("name"))
-    if schema is None:
-        raise RoboError(f"env={values.get('name')}: unknown task (valid: {', '.join(sorted(ENV_SCHEMAS))})")
-    try:
-        return schema(**values)
-    except TypeError as e:
-        raise RoboError(f"env={values['name']}: {e}") from None
-
-
-def check_config(cfg: Any) -> None:
-    """Values the schema types cannot rule out."""
-    for key in ("fps", "physics_substeps", "episode_seconds", "image_size"):
-        if not getattr(cfg, key) > 0:
-            raise RoboError(f"env.{key}={getattr(cfg, key)}: must be > 0")
 
 
 class MujocoTask(gym.Env):
@@ -52,8 +25,11 @@ class MujocoTask(gym.Env):
     robot_type: str = "sim"
 
     def __init__(self, cfg: Any, fast_visual: bool = True):
-        self.cfg = cfg = plain_config(cfg)
-        check_config(cfg)
+        # the schema dataclass, not an OmegaConf node: attribute access on a node costs ~20 us,
+        # too much inside a 300 frames/s loop
+        from robo.config.validate import plugin_config
+
+        self.cfg = cfg = plugin_config("env", cfg)
         self.fps = int(cfg.fps)
         self.substeps = int(cfg.physics_substeps)
         self.max_steps = int(round(float(cfg.episode_seconds) * self.fps))
@@ -78,7 +54,7 @@ class MujocoTask(gym.Env):
         spaces = {"observation.state": gym.spaces.Box(-np.inf, np.inf, (n_state,), np.float32)}
         for cam in self.cameras:
             shape = (self.image_size, self.image_size, 3)
-            spaces[f"observation.images.{cam}"] = gym.spaces.Box(0, 255, shape, np.uint8)
+            spaces[image_key(cam)] = gym.spaces.Box(0, 255, shape, np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
         self._renderer = self._view = None
         if self.cameras:
@@ -170,7 +146,7 @@ class MujocoTask(gym.Env):
     def images(self) -> dict[str, np.ndarray]:
         if self._renderer is None:
             return {}
-        return {f"observation.images.{k}": v for k, v in self._renderer.render(self.data).items()}
+        return {image_key(k): v for k, v in self._renderer.render(self.data).items()}
 
     def _observation(self) -> dict[str, np.ndarray]:
         obs = {"observation.state": self.state_from_joints(self.joint_positions())}
@@ -197,5 +173,5 @@ class MujocoTask(gym.Env):
             "action": {"dtype": "float32", "shape": [n], "names": list(self.joints)},
         }
         for cam in self.cameras:
-            feats[f"observation.images.{cam}"] = video_feature(self.image_size, self.image_size)
+            feats[image_key(cam)] = video_feature(self.image_size, self.image_size)
         return feats

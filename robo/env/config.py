@@ -1,79 +1,25 @@
-"""Schemas of the `env`, `teleop` and `record` config nodes (light: no mujoco import).
-
-Keep each dataclass in sync with its YAML under conf/ (the YAML comments explain the fields).
+"""Schema shared by the simulated tasks (light: no mujoco import). Each task's own schema lives
+in its package (`robo/env/<task>/__init__.py`) and builds the task: `config.build()`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Optional
+from dataclasses import dataclass
+from typing import Any
+
+from robo.config.schema import Schema, param
 
 
 @dataclass
-class ObstacleEnvConfig:
-    name: str = "obstacle"
-    task: str = "move the hand to the goal"
-    fps: int = 30
-    physics_substeps: int = 10
-    episode_seconds: float = 4.0
-    cameras: list[str] = field(default_factory=list)
-    image_size: int = 96
-    start_center: list[float] = field(default_factory=lambda: [0.0, 0.08])
-    start_jitter: list[float] = field(default_factory=lambda: [0.02, 0.01])
-    goal_center: list[float] = field(default_factory=lambda: [0.0, 0.25])
-    goal_jitter: list[float] = field(default_factory=lambda: [0.03, 0.01])
-    obstacle_center: list[float] = field(default_factory=lambda: [0.0, 0.17])
-    obstacle_radius: float = 0.03
-    goal_tolerance: float = 0.02
-    terminate_on_collision: bool = True
-    expert_clearance: float = 0.075
-    expert_approach: float = 0.06
-    expert_seconds: list[float] = field(default_factory=lambda: [1.5, 2.0])
+class TaskConfig(Schema):
+    name: str = param("the task (its package under robo/env/)")
+    task: str = param("instruction stored with every recorded frame")
+    fps: int = param("control rate (frames/s); one action per frame", min=1)
+    physics_substeps: int = param("physics steps per control step (timestep = 1 / (fps * substeps))", min=1)
+    episode_seconds: float = param("time limit of an episode (s)", min=1e-3)
+    cameras: list[str] = param("cameras rendered offscreen as observation.images.<cam>; [] for none")
+    image_size: int = param("camera images are image_size x image_size RGB", min=8)
 
-
-@dataclass
-class PickPlaceEnvConfig:
-    name: str = "pick_place"
-    task: str = "put the cube in the bin"
-    fps: int = 30
-    physics_substeps: int = 10
-    episode_seconds: float = 7.0
-    cameras: list[str] = field(default_factory=lambda: ["top", "wrist"])
-    image_size: int = 96
-    cube_x: list[float] = field(default_factory=lambda: [0.14, 0.21])
-    cube_y: list[float] = field(default_factory=lambda: [-0.04, 0.09])
-    cube_yaw: list[float] = field(default_factory=lambda: [-0.785, 0.785])
-    cube_size: float = 0.03
-    bin_center: list[float] = field(default_factory=lambda: [0.1, -0.16])
-    bin_jitter: list[float] = field(default_factory=lambda: [0.01, 0.01])
-    expert_speed: float = 1.0
-
-
-ENV_SCHEMAS = {"obstacle": ObstacleEnvConfig, "pick_place": PickPlaceEnvConfig}
-
-
-@dataclass
-class ScriptedTeleopConfig:
-    name: str = "scripted"
-
-
-@dataclass
-class ReplayTeleopConfig:
-    name: str = "replay"
-    dataset: str = "data/raw"
-    episodes: Optional[list[int]] = None
-
-
-TELEOP_SCHEMAS = {"scripted": ScriptedTeleopConfig, "replay": ReplayTeleopConfig}
-
-
-@dataclass
-class RecordConfig:
-    episodes: int = 20
-    seed: int = 0
-    resume: bool = False
-    overwrite: bool = False
-    discard_failed: bool = True
-    max_attempts: int = 5
-    realtime: bool = False
-    video_codec: str = "h264"
+    def build(self, fast_visual: bool = True) -> Any:
+        """The gymnasium Env of this task (imports mujoco)."""
+        raise NotImplementedError(f"{type(self).__name__} does not say how to build its task")

@@ -1,23 +1,27 @@
-"""Schema of the `eval` config node (light: no torch or mujoco import)."""
+"""Schemas of the `eval` and `report` nodes (light: no torch or mujoco import)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
-
-@dataclass
-class EvalConfig:
-    episodes: int = 50
-    seed: int = 100000  # episode i runs on seed + i; must not overlap the recording seeds
-    workers: int = 2  # parallel worker processes, each with its own simulator and policy copy
-    videos: int = 3  # first N episodes saved as MP4 rollouts
-    n_action_steps: Optional[int] = None  # actions executed per predicted chunk; null: the policy's
-    temporal_ensemble: Optional[float] = None  # ACT: weight exp(-k*i) over overlapping chunks; null: off
-    overlay_demos: int = 40  # expert demonstrations drawn in the obstacle overlay PNG
-    device: str = "cpu"
+from robo.config.schema import Schema, param
 
 
 @dataclass
-class ReportConfig:
-    policies: list[str] = field(default_factory=lambda: ["bc", "act", "diffusion", "flow"])
+class EvalConfig(Schema):
+    episodes: int = param("episodes to run", min=1)
+    seed: int = param("episode i runs on seed + i: disjoint from the recording seeds (checked)")
+    workers: int = param("parallel worker processes, each with its own simulator and policy copy", min=1)
+    videos: int = param("the first N episodes are saved as MP4 rollouts", min=0)
+    n_action_steps: Optional[int] = param("actions executed per predicted chunk (receding horizon); "
+                                          "null: the policy's")
+    temporal_ensemble: Optional[float] = param("ACT temporal ensembling coefficient k (weights exp(-k*i)); "
+                                               "null: off")
+    overlay_demos: int = param("expert demonstrations drawn in the obstacle overlay PNG", min=0)
+    device: str = param("torch device of the policy")
+
+
+@dataclass
+class ReportConfig(Schema):
+    title: str = param("heading of the report")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
@@ -9,11 +10,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
-
-from robo import tracking
+from robo import atomic, tracking
 from robo.console import progress
 from robo.errors import RoboError
+from robo.env.config import TaskConfig
+from robo.eval.config import EvalConfig
 from robo.eval.metrics import summarize
 
 
@@ -51,13 +52,12 @@ def demo_paths(dataset: Path, limit: int) -> list[np.ndarray]:
     return out
 
 
-def evaluate(cfg: DictConfig) -> dict[str, Any]:
-    ecfg = cfg.eval
-    ckpt = Path(cfg.paths.checkpoint)
-    out = Path(cfg.paths.evaluation)
-    dataset = Path(cfg.paths.dataset)
-    if ecfg.episodes < 1 or ecfg.workers < 1:
-        raise RoboError("eval.episodes and eval.workers must be at least 1")
+def evaluate(checkpoint: str | Path, env: TaskConfig, options: EvalConfig, *, dataset: str | Path,
+             out: str | Path) -> dict[str, Any]:
+    """`robo eval`: roll the policy of `checkpoint` out in task `env`; metrics, episodes and
+    rollouts go to `out`. `dataset` is the training data: its recording seeds must not recur."""
+    ecfg = options
+    ckpt, out, dataset = Path(checkpoint), Path(out), Path(dataset)
     seeds = [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
     overlap = recording_seeds(dataset) & set(seeds)
     if overlap:
@@ -69,7 +69,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     from robo.env import make_env
 
     config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
-    probe = make_env(cfg.env)
+    probe = make_env(env)
     check_task(config, probe, ckpt)
     probe.close()
     out.mkdir(parents=True, exist_ok=True)
@@ -82,9 +82,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
         jobs[i % workers].append((seed, video))
-    env_node = OmegaConf.to_container(cfg.env, resolve=True)
-    task = str(cfg.env.task)
-    base = {"checkpoint": str(ckpt), "env": env_node, "task": task, "device": ecfg.device,
+    base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
@@ -98,15 +96,14 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     results.sort(key=lambda r: r["seed"])
     metrics = summarize(results)
     metrics["policy"] = str(config["policy"].get("name", ckpt.name))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    with open(out / "episodes.jsonl", "w") as fh:
-        for r in results:
-            fh.write(json.dumps({k: v for k, v in r.items() if k != "hand_path"}) + "\n")
-    if cfg.env.name == "obstacle":
+    atomic.write_json(out / "metrics.json", metrics)
+    atomic.write_text(out / "episodes.jsonl", "".join(
+        json.dumps({k: v for k, v in r.items() if k != "hand_path"}) + "\n" for r in results))
+    if env.name == "obstacle":
         from robo.eval.plots import overlay_png
 
         rate = metrics["success_rate"]
         title = f"{ckpt.name}: success {rate:.0%}, collisions {metrics.get('collision_rate', 0):.0%}"
-        overlay_png(out / "overlay.png", cfg.env, demo_paths(dataset, int(ecfg.overlay_demos)), results, title)
+        overlay_png(out / "overlay.png", env, demo_paths(dataset, int(ecfg.overlay_demos)), results, title)
     tracking.log_artifacts(out, "eval")
     return {k: v for k, v in metrics.items() if k != "policy"}

@@ -6,10 +6,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig
-
-from robo import tracking
+from robo import atomic, tracking
 from robo.errors import RoboError
+from robo.eval.config import ReportConfig
 
 
 def _row(policy: str, m: dict[str, Any]) -> dict[str, Any]:
@@ -30,24 +29,22 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_report(cfg: DictConfig) -> dict[str, Any]:
-    root = Path(cfg.paths.evaluations)
-    out = Path(cfg.paths.report)
+def report(evaluations: str | Path, policies: list[str], out: str | Path, options: ReportConfig) -> dict[str, Any]:
+    """`robo report`: the eval metrics of `policies` (folders under `evaluations`) side by side in `out`."""
+    root, out = Path(evaluations), Path(out)
     rows = []
-    for policy in cfg.report.policies:
+    for policy in policies:
         path = root / str(policy) / "metrics.json"
         if not path.is_file():
             raise RoboError(f"{path} is missing: run `robo eval` for policy {policy} first")
         rows.append(_row(str(policy), json.loads(path.read_text())))
     out.mkdir(parents=True, exist_ok=True)
     episodes = rows[0]["episodes"] if rows else 0
-    text = f"# Policy comparison\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
-    (out / "report.md").write_text(text)
-    metrics = {r["policy"]: {k: v for k, v in r.items() if k != "policy"} for r in rows}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    text = f"# {options.title}\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
+    atomic.write_text(out / "report.md", text)
+    atomic.write_json(out / "metrics.json", {r["policy"]: {k: v for k, v in r.items() if k != "policy"} for r in rows})
     # dvc plots: one record per policy, drawn as bars
-    (out / "success.json").write_text(json.dumps(
-        [{"policy": r["policy"], "success_rate": r["success_rate"]} for r in rows], indent=2) + "\n")
+    atomic.write_json(out / "success.json", [{"policy": r["policy"], "success_rate": r["success_rate"]} for r in rows])
     from robo.eval.plots import success_bars
 
     success_bars(out / "success.png", rows)

@@ -85,14 +85,12 @@ def run_episode(env: Any, policy: Any, seed: int, task: str, latencies: list[flo
 def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     """Entry point of a worker process: load the checkpoint, build the env, run its seeds."""
     import torch
-    from omegaconf import OmegaConf
 
-    from robo.eval.checks import load_checked
     from robo.env import make_env
+    from robo.eval.checks import load_checked
 
     torch.set_num_threads(1)
-    env_cfg = OmegaConf.create(args["env"])
-    env = make_env(env_cfg)
+    env = make_env(args["env"])
     policy = load_checked(Path(args["checkpoint"]), env, args["device"])
     # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
     policy.set_execution(n_action_steps=args.get("n_action_steps"),

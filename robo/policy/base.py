@@ -27,7 +27,8 @@ import torch
 from torch import nn
 
 from robo.errors import RoboError
-from robo.policy.config import STATE_KEYS, PolicyConfig, camera_keys
+from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS
+from robo.policy.config import PolicyConfig, camera_keys
 from robo.policy.normalize import Normalizer
 
 
@@ -43,7 +44,7 @@ def observation_to_batch(obs: Mapping[str, Any], device: torch.device | str = "c
         if not key.startswith("observation."):
             continue
         t = torch.as_tensor(np.asarray(value))
-        if key.startswith("observation.images."):
+        if key.startswith(IMAGE_PREFIX):
             t = t.permute(2, 0, 1).float().div_(255.0)
         out[key] = t.float().unsqueeze(0).to(device)
     if task is not None:
@@ -63,11 +64,6 @@ class Policy(nn.Module):
         self.features = {k: dict(v) for k, v in features.items()}
         if "action" not in features:
             raise RoboError("dataset features have no 'action': a policy needs one to learn")
-        if config.n_action_steps > self.chunk_length or config.n_action_steps < 1:
-            raise RoboError(
-                f"policy.n_action_steps={config.n_action_steps} must be in 1..{self.chunk_length} "
-                f"(the chunk length for horizon={config.horizon}, n_obs_steps={config.n_obs_steps})"
-            )
         self.action_dim = _numel(features["action"]["shape"])
         self.state_keys = [k for k in STATE_KEYS if k in features]
         self.image_keys = camera_keys(config, list(features))
@@ -94,7 +90,7 @@ class Policy(nn.Module):
     @property
     def chunk_length(self) -> int:
         """Actions returned by predict_action_chunk (from the current step on)."""
-        return self.config.horizon
+        return self.config.chunk_length
 
     @property
     def input_keys(self) -> list[str]:
@@ -158,6 +154,11 @@ class Policy(nn.Module):
         mask = (~pad.to(self.device)).float() if pad is not None else torch.ones(action.shape[:2], device=self.device)
         return self.loss(nobs, action, mask, batch)
 
+    def forward(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """Training: (loss, figures) on a loader batch, as LeRobot's policies do; the trainer's
+        wrappers (precision, DDP) act on forward."""
+        return self.compute_loss(batch)
+
     def loss(self, nobs, action, mask, batch) -> tuple[torch.Tensor, dict[str, float]]:
         raise NotImplementedError
 
@@ -199,7 +200,12 @@ class Policy(nn.Module):
             if not hasattr(self.config, "temporal_ensemble_coeff"):
                 raise RoboError(f"temporal ensembling is an act option; {self.name} has none")
             changes.update(temporal_ensemble_coeff=temporal_ensemble_coeff, n_action_steps=1)
-        self.config = dataclasses.replace(self.config, **changes)
+        from robo.config.schema import Invalid
+
+        try:
+            self.config = dataclasses.replace(self.config, **changes)
+        except Invalid as exc:
+            raise RoboError(f"policy.{exc.key}: {exc.message}") from None
         self.reset()
 
     def reset(self) -> None:

@@ -1,57 +1,75 @@
-"""Schemas of the `policy` group, one dataclass per policy name (light: no torch import).
+"""Schemas shared by the policies (light: no torch import). Each policy's own schema lives in its
+package (`robo/policy/<name>/__init__.py`) and builds the policy: `config.build(features, stats)`.
 
-Every policy shares the fields of `PolicyConfig`: how many observation frames it reads
-(`n_obs_steps`), how many actions it predicts per chunk (`horizon`) and how many of them it
-executes before predicting again (`n_action_steps`). `delta_timestamps(fps, feature_keys)` turns
-those into the loader's LeRobot-style `delta_timestamps`.
+Every policy reads `n_obs_steps` observation frames, predicts `horizon` actions per chunk and
+executes `n_action_steps` of them before predicting again; `delta_timestamps(fps, keys)` turns
+that into the loader's LeRobot-style `delta_timestamps`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping, Optional
 
-IMAGE_PREFIX = "observation.images."
-STATE_KEYS = ("observation.state", "observation.environment_state")
+from robo.config.schema import Invalid, Schema, param
+from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS
+from robo.errors import RoboError
 
-
-def _default_normalization() -> dict[str, str]:
-    # keys: a feature type (STATE, VISUAL, ACTION) or an exact feature key, which wins
-    return {"STATE": "min_max", "VISUAL": "mean_std", "ACTION": "min_max"}
+NORMALIZATION_MODES = ("mean_std", "min_max", "identity")
 
 
 @dataclass
-class VisionConfig:
+class VisionConfig(Schema):
     """The camera encoder: a small ResNet with a spatial-softmax keypoint head (plain torch)."""
 
-    channels: list[int] = field(default_factory=lambda: [32, 64, 128])  # width of each stage
-    blocks: int = 1  # residual blocks per stage (ResNet-18: 2)
-    norm: str = "group"  # group | batch (batch: ResNet-18 weights load unchanged)
-    maxpool: bool = True  # ResNet stem max-pool: stride 4 before stage 1 (ResNet-18 layout); 5x cheaper
-    keypoints: int = 32  # spatial-softmax keypoints per camera
-    feature_dim: int = 64  # features per camera after the keypoint head
-    crop: Optional[list[int]] = None  # [h, w]: random crop in training, centre crop at inference
-    pretrained: Optional[str] = None  # local .safetensors file with encoder weights; null: random init
+    channels: list[int] = param("width of each ResNet stage (ResNet-18: [64, 128, 256, 512])")
+    blocks: int = param("residual blocks per stage (ResNet-18: 2)", min=1)
+    norm: str = param("normalisation layers; batch: ResNet-18 weights load unchanged", choices=("group", "batch"))
+    maxpool: bool = param("stem max-pool (stride 4 before stage 1): 96x96 images -> 6x6 maps, 5x cheaper")
+    keypoints: int = param("spatial-softmax keypoints per camera", min=1)
+    feature_dim: int = param("features per camera after the keypoint head", min=1)
+    crop: Optional[list[int]] = param("[h, w]: random crop in training, centre crop at inference; null: none")
+    pretrained: Optional[str] = param("local .safetensors file with encoder weights; null: random init")
+
+    def check(self) -> None:
+        if not self.channels:
+            raise Invalid("channels", "list at least one stage width")
+        if self.crop is not None and (len(self.crop) != 2 or min(self.crop) < 1):
+            raise Invalid("crop", "must be [height, width] or null")
 
 
 @dataclass
-class PolicyConfig:
-    name: str = "base"
-    n_obs_steps: int = 1
-    horizon: int = 16
-    n_action_steps: int = 8
-    cameras: Optional[list[str]] = None  # null: every camera of the dataset; []: state only
-    normalization: dict[str, str] = field(default_factory=_default_normalization)
-    vision: VisionConfig = field(default_factory=VisionConfig)
-    lr: float = 1e-3
-    weight_decay: float = 1e-6
-    # False: padded steps past an episode's end (the last action repeated) are learnt too, so the
-    # policy holds still at the goal; True: they are left out of the loss (ACT's choice)
-    mask_padding: bool = False
-    use_ema: bool = False
-    ema_power: float = 0.75
-    ema_max_decay: float = 0.9999
+class PolicyConfig(Schema):
+    name: str = param("the policy (its package under robo/policy/)")
+    n_obs_steps: int = param("observation frames the policy reads (the current one and earlier ones)", min=1)
+    horizon: int = param("actions predicted per chunk", min=1)
+    n_action_steps: int = param("actions executed per chunk before predicting the next one", min=1)
+    cameras: Optional[list[str]] = param("camera names to read; null: every camera of the dataset; []: state only")
+    normalization: dict[str, str] = param("mode per feature type (STATE, VISUAL, ACTION) or exact feature key: "
+                                          "mean_std | min_max (to [-1, 1]) | identity")
+    vision: VisionConfig = param("camera encoder")
+    lr: float = param("AdamW learning rate (train.lr overrides)")
+    weight_decay: float = param("AdamW weight decay (train.weight_decay overrides)")
+    mask_padding: bool = param("true: steps past an episode's end are left out of the loss; false: learnt "
+                               "(the last action repeated, so the policy holds still at the goal)")
+    use_ema: bool = param("serve an exponential moving average of the weights")
+    ema_power: float = param("EMA warm-up: decay = 1 - (1 + step) ** -power")
+    ema_max_decay: float = param("EMA decay cap")
+
+    def check(self) -> None:
+        bad = {k: v for k, v in self.normalization.items() if v not in NORMALIZATION_MODES}
+        if bad:
+            key, mode = next(iter(bad.items()))
+            raise Invalid(f"normalization.{key}", f"unknown mode '{mode}' (use {', '.join(NORMALIZATION_MODES)})")
+        if self.n_action_steps > self.chunk_length:
+            raise Invalid("n_action_steps", f"must be in 1..{self.chunk_length}, the actions a chunk "
+                          f"returns (horizon={self.horizon}, n_obs_steps={self.n_obs_steps})")
+
+    @property
+    def chunk_length(self) -> int:
+        """Actions a chunk returns from the current step on."""
+        return self.horizon
 
     def obs_delta_indices(self) -> list[int]:
         return list(range(1 - self.n_obs_steps, 1))
@@ -68,80 +86,46 @@ class PolicyConfig:
         out["action"] = [i / fps for i in self.action_delta_indices()]
         return out
 
-
-@dataclass
-class BCConfig(PolicyConfig):
-    name: str = "bc"
-    hidden_dims: list[int] = field(default_factory=lambda: [256, 256, 256])
-    dropout: float = 0.0
+    def build(self, features: Mapping[str, Any], stats: Mapping[str, Any] | None, *,
+              load_pretrained: bool = True) -> Any:
+        """The policy (an nn.Module) for a dataset's features and normalisation statistics."""
+        raise NotImplementedError(f"{type(self).__name__} does not say how to build its policy")
 
 
 @dataclass
-class ACTConfig(PolicyConfig):
-    name: str = "act"
-    normalization: dict[str, str] = field(
-        default_factory=lambda: {"STATE": "mean_std", "VISUAL": "mean_std", "ACTION": "mean_std"})
-    horizon: int = 32
-    n_action_steps: int = 16
-    dim_model: int = 128
-    n_heads: int = 4
-    dim_feedforward: int = 256
-    n_encoder_layers: int = 2
-    n_decoder_layers: int = 1
-    n_vae_encoder_layers: int = 2
-    latent_dim: int = 32
-    use_vae: bool = True
-    kl_weight: float = 10.0
-    dropout: float = 0.0
-    temporal_ensemble_coeff: Optional[float] = None
-    mask_padding: bool = True
-    lr: float = 5e-4  # CPU budgets are short; act_gpu: 1e-5 (paper)
-    weight_decay: float = 1e-4
+class UNetChunkConfig(PolicyConfig):
+    """Shared by diffusion and flow, so the two compare on the same backbone."""
 
+    down_dims: list[int] = param("U-Net widths per level ([32, 64, 128]: 1.4 M parameters; "
+                                 "[256, 512, 1024]: the paper's)")
+    kernel_size: int = param("temporal convolution kernel", min=1)
+    n_groups: int = param("GroupNorm groups", min=1)
+    time_embed_dim: int = param("size of the diffusion-step / flow-time embedding", min=2)
+    num_inference_steps: int = param("denoising (diffusion) or Euler (flow) steps at inference", min=1)
 
-@dataclass
-class UNetPolicyConfig(PolicyConfig):
-    """Shared by diffusion and flow so the two compare on the same backbone."""
+    @property
+    def chunk_length(self) -> int:
+        # the chunk starts at the oldest observation frame (Diffusion Policy's layout)
+        return self.horizon - self.n_obs_steps + 1
 
-    n_obs_steps: int = 2
-    horizon: int = 16
-    n_action_steps: int = 8
-    down_dims: list[int] = field(default_factory=lambda: [32, 64, 128])
-    kernel_size: int = 5
-    n_groups: int = 8
-    time_embed_dim: int = 128
-    num_inference_steps: int = 10
-    lr: float = 1e-3  # CPU budgets are short (a few thousand steps); the *_gpu presets: 1e-4 (paper)
-    weight_decay: float = 1e-6
-    use_ema: bool = True
+    @property
+    def downsampling(self) -> int:
+        return 2 ** (len(self.down_dims) - 1)
+
+    def check(self) -> None:
+        if not self.down_dims:
+            raise Invalid("down_dims", "list at least one level width")
+        if self.horizon % self.downsampling:
+            raise Invalid("horizon", f"must be a multiple of {self.downsampling} "
+                          f"(2 ** (len(down_dims) - 1), the U-Net's downsampling)")
+        if any(d % self.n_groups for d in self.down_dims):
+            raise Invalid("down_dims", f"{self.down_dims}: every width must be a multiple of n_groups={self.n_groups}")
+        if self.chunk_length < 1:
+            raise Invalid("horizon", f"must be at least n_obs_steps={self.n_obs_steps}")
+        super().check()
 
     def action_delta_indices(self) -> list[int]:
-        # the chunk starts at the oldest observation frame (Diffusion Policy's layout)
         return list(range(1 - self.n_obs_steps, 1 - self.n_obs_steps + self.horizon))
-
-
-@dataclass
-class DiffusionConfig(UNetPolicyConfig):
-    name: str = "diffusion"
-    num_train_timesteps: int = 100
-    beta_schedule: str = "squaredcos_cap_v2"  # squaredcos_cap_v2 | linear | scaled_linear
-    beta_start: float = 1e-4
-    beta_end: float = 0.02
-    prediction_type: str = "sample"  # sample | epsilon
-    clip_sample: bool = True
-    clip_sample_range: float = 1.0
-
-
-@dataclass
-class FlowConfig(UNetPolicyConfig):
-    name: str = "flow"
-    time_beta_alpha: float = 1.5
-    time_beta_beta: float = 1.0
-    time_max: float = 0.999  # s in tau = s * (1 - Beta(alpha, beta))
-    time_scale: float = 1000.0  # tau is embedded as tau * time_scale
-
-
-POLICY_SCHEMAS = {"bc": BCConfig, "act": ACTConfig, "diffusion": DiffusionConfig, "flow": FlowConfig}
 
 
 def camera_keys(cfg: PolicyConfig, feature_keys) -> list[str]:
@@ -152,44 +136,16 @@ def camera_keys(cfg: PolicyConfig, feature_keys) -> list[str]:
     wanted = [c if c.startswith(IMAGE_PREFIX) else IMAGE_PREFIX + c for c in cfg.cameras]
     missing = [w for w in wanted if w not in keys]
     if missing:
-        from robo.errors import RoboError
-
-        raise RoboError(
-            f"policy.cameras names {missing} but the dataset has cameras {keys}: fix policy.cameras"
-        )
+        raise RoboError(f"policy.cameras names {missing} but the dataset has cameras {keys}: fix policy.cameras")
     return wanted
 
 
-def _build(cls: type, data: Mapping[str, Any]) -> Any:
-    kwargs = {}
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    for key, value in data.items():
-        if key not in names:
-            from robo.errors import RoboError
-
-            raise RoboError(f"policy config has unknown key '{key}' for {cls.__name__}")
-        if key == "vision" and isinstance(value, Mapping):
-            value = _build(VisionConfig, value)
-        kwargs[key] = value
-    return cls(**kwargs)
-
-
 def policy_config(cfg: Any) -> PolicyConfig:
-    """A typed policy config from a dataclass, a mapping or an OmegaConf node (picked by `name`)."""
-    if isinstance(cfg, PolicyConfig):
-        return cfg
-    if type(cfg).__module__.startswith("omegaconf"):  # a DictConfig (also a Mapping): plain containers
-        from omegaconf import OmegaConf
+    """A policy's typed config from a validated node, a schema instance, or a plain mapping (a
+    checkpoint's config.json): the schema is the one of the policy named by `name`."""
+    from robo.config.validate import plugin_config
 
-        cfg = OmegaConf.to_container(cfg, resolve=True)
-    data = dict(cfg)
-    name = data.get("name")
-    if name not in POLICY_SCHEMAS:
-        from robo.registry import suggest
-        from robo.errors import RoboError
-
-        raise RoboError(f"unknown policy '{name}'{suggest(str(name), list(POLICY_SCHEMAS))}")
-    return _build(POLICY_SCHEMAS[name], data)
+    return plugin_config("policy", cfg)
 
 
 def to_dict(cfg: PolicyConfig) -> dict[str, Any]:

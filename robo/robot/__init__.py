@@ -1,17 +1,20 @@
-"""Robots behind one interface; `sim` drives a MuJoCo arm through a simulated motor bus.
+"""Robots behind one interface (`base.Robot`), one package each (`robo/robot/<kind>/`), chosen by
+`robot.name`; `sim` drives a MuJoCo arm through a simulated motor bus.
 
-Real-hardware robots (e.g. an SO-100 on a Feetech bus) plug in behind `Robot` and register
-here; none is implemented yet.
+Real hardware (e.g. an SO-100 on a Feetech bus) plugs in the same way, behind `Robot`.
 """
 
 from __future__ import annotations
 
-_ROBOTS = {"sim": "robo.robot.sim:SimRobot"}
+from typing import Any
+
+from robo.registry import Registry
+
+ROBOTS = Registry("robot", __name__)
 
 
-def make_robot(cfg, env=None, calibration_dir: str = "data/calibration"):
-    """The robot of config node `cfg` (its `name` picks the kind). `sim` needs the task env."""
-    from robo.registry import Registry
+def make_robot(cfg: Any, env: Any = None, calibration_dir: str = "data/calibration"):
+    """The robot of a robot node; the `sim` robot needs the task env it drives."""
+    from robo.config.validate import plugin_config
 
-    cls = Registry("robot", _ROBOTS).get(str(cfg.name))
-    return cls(cfg, env, calibration_dir)
+    return plugin_config("robot", cfg).build(env, calibration_dir)

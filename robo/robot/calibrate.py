@@ -2,37 +2,33 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 from robo.console import console
+from robo.env.config import TaskConfig
+from robo.robot.config import CalibrateConfig, RobotConfig
 
 
-def calibrate(cfg) -> dict:
-    from robo.robot import make_robot
+def calibrate(robot: RobotConfig, env: TaskConfig, options: CalibrateConfig, calibration_dir: str | Path) -> dict:
+    """Calibrate `robot` (driving task `env` when simulated) into calibration_dir/<robot.id>.json."""
     from robo.env import make_env
+    from robo.robot import make_robot
 
-    env_cfg = cfg.env
-    env = make_env(env_cfg) if not list(env_cfg.cameras) else make_env(_without_cameras(env_cfg))
-    robot = make_robot(cfg.robot, env, str(cfg.paths.calibration))
-    robot.connect()
+    # Calibration reads encoders only: no renderers (GL contexts are slow to create).
+    task = make_env(dataclasses.replace(env, cameras=[]))
+    arm = make_robot(robot, task, str(calibration_dir))
+    arm.connect()
     try:
-        if robot.is_calibrated and not cfg.calibrate.overwrite:
-            console.print(f"{robot.calibration_file}: kept (calibrate.overwrite=false)")
-            return {"motors": len(robot.motor_names), "recalibrated": False}
-        doc = robot.calibrate(min_range_ticks=int(cfg.calibrate.min_range_ticks),
-                              sweep_seconds=float(cfg.calibrate.sweep_seconds))
+        if arm.is_calibrated and not options.overwrite:
+            console.print(f"{arm.calibration_file}: kept (calibrate.overwrite=false)")
+            return {"motors": len(arm.motor_names), "recalibrated": False}
+        doc = arm.calibrate(min_range_ticks=options.min_range_ticks, sweep_seconds=options.sweep_seconds)
     finally:
-        robot.disconnect()
-        env.close()
+        arm.disconnect()
+        task.close()
     spans = [m["range_max"] - m["range_min"] for m in doc["motors"].values()]
-    console.print(f"wrote {robot.calibration_file}")
+    console.print(f"wrote {arm.calibration_file}")
     return {"motors": len(spans), "min_range_ticks": min(spans), "max_range_ticks": max(spans),
             "inverted_motors": sum(m["drive_mode"] for m in doc["motors"].values()),
             "recalibrated": True}
-
-
-def _without_cameras(env_cfg):
-    """Calibration reads encoders only: skip the renderers (GL contexts are slow to create)."""
-    from omegaconf import OmegaConf
-
-    c = OmegaConf.to_container(env_cfg, resolve=True)
-    c["cameras"] = []
-    return OmegaConf.create(c)

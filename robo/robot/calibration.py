@@ -8,7 +8,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from robo.errors import RoboError
@@ -23,13 +22,11 @@ def calibration_path(directory: str | Path, robot_id: str) -> Path:
 
 
 def save(path: Path, robot_id: str, cal: dict[str, MotorCalibration]) -> Path:
-    """Write atomically (temporary file + rename) so a crash never leaves half a file."""
+    """Write durably (robo.atomic): a crash never leaves half a file."""
+    from robo import atomic
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"robot_id": robot_id, "motors": {name: c.to_json() for name, c in cal.items()}}
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=2) + "\n")
-    os.replace(tmp, path)
+    atomic.write_json(path, {"robot_id": robot_id, "motors": {name: c.to_json() for name, c in cal.items()}})
     return path
 
 

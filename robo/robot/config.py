@@ -1,22 +1,26 @@
-"""Schemas of the `robot` and `calibrate` config nodes (light: no mujoco import)."""
+"""Schemas shared by the robots and the `calibrate` node (light: no mujoco import)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
+
+from robo.config.schema import Schema, param
 
 
 @dataclass
-class SimRobotConfig:
-    name: str = "sim"
-    id: str = "sim_arm_0"
-    stuck_motors: list[str] = field(default_factory=list)
+class RobotConfig(Schema):
+    name: str = param("the robot kind (its package under robo/robot/)")
+    id: str = param("robot id: names its calibration file; each id is a different unit")
 
-
-ROBOT_SCHEMAS = {"sim": SimRobotConfig}
+    def build(self, env: Any, calibration_dir: str) -> Any:
+        """The robot (see robo/robot/base.py); a simulated one drives the task `env`."""
+        raise NotImplementedError(f"{type(self).__name__} does not say how to build its robot")
 
 
 @dataclass
-class CalibrateConfig:
-    overwrite: bool = True
-    min_range_ticks: int = 200
-    sweep_seconds: float = 1.5
+class CalibrateConfig(Schema):
+    overwrite: bool = param("recalibrate even if paths.calibration/<robot.id>.json exists")
+    min_range_ticks: int = param("a joint moving fewer encoder ticks between its limits is an error (stuck)",
+                                 min=1)
+    sweep_seconds: float = param("longest push of one joint towards one limit (sim seconds)", min=0.01)

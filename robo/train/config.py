@@ -1,39 +1,44 @@
-"""Schema of the `train` config node (light: no torch import)."""
+"""Schema of the `train` node (light: no torch import)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
+
+from robo.config.schema import Invalid, Schema, param
 
 
 @dataclass
-class TrainConfig:
-    steps: int = 2000  # optimiser steps in total (a resumed run ends at the same step)
-    batch_size: int = 64  # per device
-    lr: Optional[float] = None  # null: the policy's lr
-    weight_decay: Optional[float] = None  # null: the policy's weight_decay
-    betas: list[float] = field(default_factory=lambda: [0.95, 0.999])  # AdamW
-    warmup_steps: int = 100  # linear warm-up, then cosine decay to min_lr_ratio * lr
-    min_lr_ratio: float = 0.0
-    grad_clip: float = 10.0  # max gradient norm; 0 disables
-    precision: str = "32-true"  # Lightning precision: 32-true | bf16-mixed | 16-mixed
-    seed: int = 0
-    deterministic: bool = True  # deterministic kernels (resume equivalence needs them)
-    accelerator: str = "auto"  # auto | cpu | gpu
-    devices: str = "auto"  # auto | N | "0,1" (Lightning's devices)
-    strategy: str = "auto"  # auto | ddp | ddp_find_unused_parameters_true ...
-    num_nodes: int = 1
-    num_workers: int = 0  # data-loader worker processes
-    # torch CPU threads of the training process. None: torch's default (every core), right when
-    # one stage runs at a time (dvc repro: ACT trains 1.45x faster on 2 cores than with 1 thread).
-    # 1 for jobs run side by side: two 2-thread ACT jobs on 2 cores took 2.3x as long as two
-    # 1-thread ones.
-    threads: Optional[int] = None
-    resume: bool = False  # continue from the checkpoint at paths.checkpoint
-    stop_after: Optional[int] = None  # stop (with a checkpoint) after this step; resume later
-    save_every: int = 500  # checkpoint every N steps (and at the end)
-    log_every: int = 25  # loss / lr / samples-per-second logging interval
-    # null: next to the checkpoint folder, <paths.checkpoint>_metrics.json / _loss.tsv (resolved at
-    # run time, so a `paths.checkpoint=...` override moves them along)
-    metrics_file: Optional[str] = None  # DVC metrics: final loss, samples/s, data wait
-    curve_file: Optional[str] = None  # DVC plot: step, loss, lr
+class TrainConfig(Schema):
+    steps: int = param("optimiser steps in total (a resumed run ends at the same step)", min=1)
+    batch_size: int = param("samples per step and device", min=1)
+    lr: Optional[float] = param("AdamW learning rate; null: the policy's lr")
+    weight_decay: Optional[float] = param("AdamW weight decay; null: the policy's weight_decay")
+    betas: list[float] = param("AdamW betas")
+    warmup_steps: int = param("linear warm-up steps, then cosine decay", min=0)
+    min_lr_ratio: float = param("the cosine ends at min_lr_ratio * lr", min=0.0)
+    grad_clip: float = param("max gradient norm; 0 disables clipping", min=0.0)
+    precision: str = param("Lightning precision", choices=("32-true", "bf16-mixed", "16-mixed", "bf16-true"))
+    seed: int = param("seed of the weights, the data order and the noise")
+    deterministic: bool = param("deterministic kernels (exact resume equivalence needs them)")
+    accelerator: str = param("Lightning accelerator: auto | cpu | gpu | cuda | mps")
+    devices: str = param("Lightning devices: auto | N | \"0,1\"")
+    strategy: str = param("Lightning strategy: auto | ddp (several GPUs or nodes; the same config scales out)")
+    num_nodes: int = param("nodes for DDP", min=1)
+    num_workers: int = param("data-loader worker processes (0: load in the training process)", min=0)
+    threads: Optional[int] = param("torch CPU threads; null: every core (right when one stage runs at a "
+                                   "time); 1 for jobs run side by side, which oversubscribe otherwise")
+    resume: bool = param("continue from the checkpoint at paths.checkpoint")
+    stop_after: Optional[int] = param("stop (with a checkpoint) after this step, e.g. for a time-limited job")
+    save_every: int = param("checkpoint every N steps and at the end", min=1)
+    log_every: int = param("log loss, lr and samples/s every N steps", min=1)
+    metrics_file: Optional[str] = param("DVC metrics JSON; null: <paths.checkpoint>_metrics.json")
+    curve_file: Optional[str] = param("DVC plot TSV (step, loss, lr); null: <paths.checkpoint>_loss.tsv")
+
+    def check(self) -> None:
+        if len(self.betas) != 2:
+            raise Invalid("betas", "must be two numbers, e.g. [0.95, 0.999]")
+        if self.threads is not None and self.threads < 1:
+            raise Invalid("threads", "must be >= 1 or null")
+        if self.stop_after is not None and self.stop_after < 1:
+            raise Invalid("stop_after", "must be >= 1 or null")

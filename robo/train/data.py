@@ -1,15 +1,21 @@
-"""Training data: the dataset's meta (fps, features, stats) and a resumable sample order."""
+"""Training data: the dataset's meta (fps, features, stats), a resumable order of batches, and
+the batched loader the trainer (and benchmarks/train_throughput.py) iterate.
+"""
 
 from __future__ import annotations
 
 import json
+import queue
+import threading
+import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import torch
-from torch.utils.data import Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
+from robo.dataset.features import is_image
 from robo.errors import RoboError
 
 
@@ -32,25 +38,30 @@ def read_meta(root: str | Path) -> tuple[float, dict[str, Any], dict[str, dict[s
     return float(info["fps"]), dict(info["features"]), stats
 
 
-class ResumableSampler(Sampler[int]):
-    """A seeded stream of indices, one fresh permutation per pass over the data.
+def windowed_dataset(root: str | Path, delta_timestamps: dict[str, list[float]]):
+    """The WindowedDataset of a LeRobot folder, decoding only the cameras the windows use."""
+    from robo.dataset.loader import WindowedDataset
 
-    The stream is a pure function of (seed, position), so a run resumed at step s draws exactly the
-    samples an uninterrupted run draws from step s on. Each step takes `batch_size * world` samples;
-    rank r takes its own slice (DDP), so no DistributedSampler is needed.
+    cams = [k for k in delta_timestamps if is_image(k)]
+    return WindowedDataset(root, delta_timestamps=delta_timestamps, video_keys=cams)
+
+
+class ResumableSampler(Sampler[list[int]]):
+    """The sample indices of each training step, one fresh permutation per pass over the data.
+
+    The stream is a pure function of (seed, position), so a run resumed at step s draws exactly
+    the batches an uninterrupted run draws from step s on. Step s takes `batch_size * world`
+    samples; rank r takes its own slice of them (DDP), so no DistributedSampler is needed.
     """
 
-    def __init__(self, size: int, batch_size: int, seed: int, start_step: int, end_step: int):
+    def __init__(self, size: int, batch_size: int, seed: int, start_step: int, end_step: int,
+                 rank: int = 0, world: int = 1):
         if size <= 0:
             raise RoboError("the training dataset is empty (no frame has a full window)")
         self.size, self.batch_size, self.seed = size, batch_size, seed
         self.start_step, self.end_step = start_step, end_step
+        self.rank, self.world = rank, world
         self._perm_epoch, self._perm = -1, None
-
-    def _dist(self) -> tuple[int, int]:
-        if torch.distributed.is_available() and torch.distributed.is_initialized():
-            return torch.distributed.get_rank(), torch.distributed.get_world_size()
-        return 0, 1
 
     def _index(self, position: int) -> int:
         epoch, offset = divmod(position, self.size)
@@ -59,23 +70,77 @@ class ResumableSampler(Sampler[int]):
             self._perm, self._perm_epoch = torch.randperm(self.size, generator=gen).tolist(), epoch
         return self._perm[offset]
 
-    def __iter__(self) -> Iterator[int]:
-        rank, world = self._dist()
-        per_step = self.batch_size * world
+    def step_indices(self, step: int) -> list[int]:
+        first = step * self.batch_size * self.world + self.rank * self.batch_size
+        return [self._index(p) for p in range(first, first + self.batch_size)]
+
+    def __iter__(self) -> Iterator[list[int]]:
         for step in range(self.start_step, self.end_step):
-            first = step * per_step + rank * self.batch_size
-            for position in range(first, first + self.batch_size):
-                yield self._index(position)
+            yield self.step_indices(step)
 
     def __len__(self) -> int:
-        return (self.end_step - self.start_step) * self.batch_size
+        return self.end_step - self.start_step
 
 
-def windowed_dataset(root: str | Path, delta_timestamps: dict[str, list[float]]):
-    """The dataset domain's WindowedDataset over a LeRobot folder, decoding only the cameras used."""
+def batch_loader(dataset: Dataset, sampler: ResumableSampler, num_workers: int = 0) -> DataLoader:
+    """One batch per step. A dataset with `batch(indices)` (WindowedDataset) gathers each batch
+    in a few vectorised operations; any other torch Dataset goes item by item through the
+    default collate (the reference path the fast one is tested against)."""
+    # its own generator: worker seeds must not draw from the global RNG (resume equivalence)
+    common = dict(num_workers=num_workers, persistent_workers=num_workers > 0, pin_memory=torch.cuda.is_available(),
+                  generator=torch.Generator().manual_seed(sampler.seed))
+    if hasattr(dataset, "batch"):
+        return DataLoader(_Batched(dataset), batch_size=None, sampler=sampler, **common)
+    return DataLoader(dataset, batch_sampler=sampler, **common)
+
+
+class _Batched(Dataset):
+    """`ds[indices]` is `ds.batch(indices)`: the DataLoader hands each sampler element over whole."""
+
+    def __init__(self, dataset):
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, indices):
+        return self.dataset.batch(indices)
+
+
+def prefetch(loader: DataLoader, on_wait: Callable[[float], None], ahead: int = 2) -> Iterator[Any]:
+    """Iterate `loader` one batch ahead in a background thread; `on_wait(seconds)` gets the time
+    the caller spent blocked on a batch. torch releases the GIL inside its kernels, so the next
+    batch is gathered while the current step computes, also with num_workers=0."""
+    q: queue.Queue = queue.Queue(maxsize=ahead)
+    stop = threading.Event()
+    done = object()
+
+    def produce() -> None:
+        try:
+            for batch in loader:
+                while not stop.is_set():
+                    try:
+                        q.put(batch, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put(done)
+        except BaseException as err:  # re-raised in the training loop
+            q.put(err)
+
+    thread = threading.Thread(target=produce, name="robo-prefetch", daemon=True)
+    thread.start()
     try:
-        from robo.dataset.loader import WindowedDataset
-    except ImportError as err:  # the loader lands with the dataset issue
-        raise RoboError(f"robo.dataset.loader is not available ({err}): install the dataset domain") from None
-    cams = [k for k in delta_timestamps if k.startswith("observation.images.")]
-    return WindowedDataset(root, delta_timestamps=delta_timestamps, image_transform=None, video_keys=cams)
+        while True:
+            start = time.perf_counter()
+            item = q.get()
+            on_wait(time.perf_counter() - start)
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()

@@ -8,18 +8,23 @@ import pytest
 
 from robo.dataset import layout
 from robo.dataset.annotate import annotate
-from robo.dataset.compute_stats import recompute_stats
+from robo.dataset.stats import stats
 from robo.dataset.reader import LeRobotDataset
-from robo.dataset.stats import StreamingStats
+from robo.dataset.statistics import StreamingStats
 from robo.dataset.validate import validate_dataset
-from robo.errors import RoboError
+from robo.errors import ConfigError, RoboError
+from robo_testing import preset
 
 TOP = layout.video_path("observation.images.top", 0, 0)
 
 
+def opts(**values):
+    return preset("annotate", **values)
+
+
 def test_template_annotation(base_dataset, tmp_path):
     out = tmp_path / "ann"
-    s = annotate(base_dataset, out, source="template", template="go {side} around the obstacle")
+    s = annotate(base_dataset, out, opts(source="template", template="go {side} around the obstacle"))
     assert s["episodes_changed"] == 3 and s["tasks_after"] == 2
     ds = LeRobotDataset(out)
     assert ds.meta.tasks == ["go left around the obstacle", "go right around the obstacle"]
@@ -31,7 +36,7 @@ def test_template_annotation(base_dataset, tmp_path):
     src = LeRobotDataset(base_dataset)
     np.testing.assert_array_equal(ds.columns["action"], src.columns["action"])  # nothing else changed
     with pytest.raises(RoboError, match="episode 0 has no metadata key 'colour'"):
-        annotate(base_dataset, tmp_path / "bad", source="template", template="pick the {colour} cube")
+        annotate(base_dataset, tmp_path / "bad", opts(source="template", template="pick the {colour} cube"))
 
 
 @pytest.mark.parametrize("fmt", ["yaml", "csv"])
@@ -42,7 +47,7 @@ def test_file_annotation(base_dataset, tmp_path, fmt):
     else:
         path.write_text("episode,task\n0,stack the blocks\n2,open the drawer\n")
     out = tmp_path / "ann"
-    s = annotate(base_dataset, out, source="file", file=path)
+    s = annotate(base_dataset, out, opts(source="file", file=str(path)))
     assert s["episodes_changed"] == 2
     ds = LeRobotDataset(out)
     assert [e["tasks"] for e in ds.meta.episodes] == [["stack the blocks"], ["push"], ["open the drawer"]]
@@ -50,7 +55,7 @@ def test_file_annotation(base_dataset, tmp_path, fmt):
     assert ds[45]["task"] == "open the drawer" and ds[22]["task"] == "push"
     assert validate_dataset(out)["ok"]
     # Re-running replaces the output version.
-    annotate(base_dataset, out, source="recorded")
+    annotate(base_dataset, out, opts(source="recorded"))
     assert LeRobotDataset(out).meta.tasks == ["reach", "push"]
 
 
@@ -58,30 +63,30 @@ def test_annotation_file_errors(base_dataset, tmp_path):
     bad = tmp_path / "t.csv"
     bad.write_text("ep,label\n0,x\n")
     with pytest.raises(RoboError, match="episode,task"):
-        annotate(base_dataset, tmp_path / "o", source="file", file=bad)
+        annotate(base_dataset, tmp_path / "o", opts(source="file", file=str(bad)))
     far = tmp_path / "t.yaml"
     far.write_text("9: x\n")
     with pytest.raises(RoboError, match=r"episodes \[9\] do not exist"):
-        annotate(base_dataset, tmp_path / "o", source="file", file=far)
-    with pytest.raises(RoboError, match="annotate.source"):
-        annotate(base_dataset, tmp_path / "o", source="llm")
+        annotate(base_dataset, tmp_path / "o", opts(source="file", file=str(far)))
+    with pytest.raises(ConfigError, match="annotate.source"):
+        opts(source="llm")  # refused by the schema, before any work
 
 
 def test_stats_recompute(base_dataset, tmp_path):
     out = tmp_path / "final"
-    s = recompute_stats(base_dataset, out, image_samples_per_episode=5, bins=2048)
+    s = stats(base_dataset, out, image_samples_per_episode=5, bins=2048)
     assert s["episodes"] == 3 and s["image_frames_per_camera"] == 15
     ds = LeRobotDataset(out)
-    stats = ds.meta.stats
+    table = ds.meta.stats
     a = ds.columns["action"].astype(np.float64)
-    np.testing.assert_allclose(stats["action"]["mean"], a.mean(0), rtol=1e-9)
-    np.testing.assert_allclose(stats["action"]["std"], a.std(0), rtol=1e-9)
-    np.testing.assert_array_equal(stats["action"]["min"], a.min(0))
+    np.testing.assert_allclose(table["action"]["mean"], a.mean(0), rtol=1e-9)
+    np.testing.assert_allclose(table["action"]["std"], a.std(0), rtol=1e-9)
+    np.testing.assert_array_equal(table["action"]["min"], a.min(0))
     span = a.max(0) - a.min(0)
     for q, name in ((0.01, "q01"), (0.1, "q10"), (0.5, "q50"), (0.9, "q90"), (0.99, "q99")):
         # Histogram quantiles: within a bin or two of numpy's (same linear definition).
-        np.testing.assert_allclose(stats["action"][name], np.quantile(a, q, axis=0), atol=2 * span.max() / 2048)
-    img = stats["observation.images.top"]
+        np.testing.assert_allclose(table["action"][name], np.quantile(a, q, axis=0), atol=2 * span.max() / 2048)
+    img = table["observation.images.top"]
     assert img["mean"].shape == (3, 1, 1) and 0 <= img["min"].min() and img["max"].max() <= 1
     assert img["count"].tolist() == [15]
     row = pq.read_table(out / layout.EPISODES_FILE).to_pylist()[1]

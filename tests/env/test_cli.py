@@ -9,7 +9,8 @@ import time
 
 import pytest
 
-from sim_helpers import ROOT, copy_project, robo_cmd, run_robo
+from robo_testing import ROOT, copy_project, robo_cmd
+from robo_testing import robo as run_robo
 
 OFF = "tracking.enabled=false"
 

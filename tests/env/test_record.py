@@ -6,20 +6,19 @@ import numpy as np
 import pytest
 
 from robo.errors import RoboError
-from sim_helpers import make_cfg
+from robo_testing import config as make_cfg
+from robo_testing import run_stage
 
 
 def calibrated(tmp_path, *over):
-    from robo.robot.calibrate import calibrate
-
     cfg = make_cfg(tmp_path, *over)
-    calibrate(cfg)
+    run_stage("calibrate", cfg)
     return cfg
 
 
 def check_valid(cfg, root=None):
     from robo.dataset.validate import load_calibration, validate_dataset
-    from robo.robot.sim import motor_specs
+    from robo.robot.sim.robot import motor_specs
     from robo.env import make_env
 
     env = make_env(cfg.env)
@@ -31,20 +30,18 @@ def check_valid(cfg, root=None):
 
 
 def test_record_refuses_an_uncalibrated_robot(tmp_path, quiet):
-    from robo.env.record import record
 
     cfg = make_cfg(tmp_path, "record.episodes=1")
     with pytest.raises(RoboError, match=r"not calibrated.*run `robo calibrate"):
-        record(cfg)
+        run_stage("record", cfg)
     assert not (tmp_path / "raw").exists()
 
 
 def test_record_obstacle_then_resume(tmp_path, quiet):
     from robo.dataset.reader import LeRobotDataset
-    from robo.env.record import record
 
     cfg = calibrated(tmp_path, "env=obstacle", "record.episodes=4")
-    out = record(cfg)
+    out = run_stage("record", cfg)
     assert out["episodes"] == 4 and out["discarded_takes"] == 0 and not out["interrupted"]
     ds = LeRobotDataset(tmp_path / "raw")
     assert ds.num_episodes == 4 and len(ds) == out["frames"]
@@ -59,8 +56,8 @@ def test_record_obstacle_then_resume(tmp_path, quiet):
     check_valid(cfg)
 
     with pytest.raises(RoboError, match="record.resume=true"):
-        record(cfg)
-    out = record(make_cfg(tmp_path, "env=obstacle", "record.episodes=2", "record.resume=true"))
+        run_stage("record", cfg)
+    out = run_stage("record", make_cfg(tmp_path, "env=obstacle", "record.episodes=2", "record.resume=true"))
     assert out["episodes"] == 2 and out["total_episodes"] == 6
     ds = LeRobotDataset(tmp_path / "raw")
     seeds = [ds.episode_metadata(e)["seed"] for e in range(6)]
@@ -70,14 +67,13 @@ def test_record_obstacle_then_resume(tmp_path, quiet):
 
 
 def test_failed_takes_are_discarded_and_re_recorded(tmp_path, quiet):
-    from robo.env.record import record
 
     # No clearance: the expert drives through the post every time.
     over = ["env=obstacle", "env.expert_clearance=0.0", "record.episodes=1", "record.max_attempts=2"]
     cfg = calibrated(tmp_path, *over)
     with pytest.raises(RoboError, match="2 takes of the scripted teleop failed"):
-        record(cfg)
-    out = record(make_cfg(tmp_path, *over, "record.discard_failed=false", "record.overwrite=true"))
+        run_stage("record", cfg)
+    out = run_stage("record", make_cfg(tmp_path, *over, "record.discard_failed=false", "record.overwrite=true"))
     assert out["episodes"] == 1 and out["failed_kept"] == 1
     from robo.dataset.reader import DatasetMeta
 
@@ -87,13 +83,12 @@ def test_failed_takes_are_discarded_and_re_recorded(tmp_path, quiet):
 
 def test_replay_reproduces_the_recorded_episodes(tmp_path, quiet):
     from robo.dataset.reader import load_columns, DatasetMeta
-    from robo.env.record import record
 
     cfg = calibrated(tmp_path, "env=obstacle", "record.episodes=2", "record.seed=7")
-    record(cfg)
+    run_stage("record", cfg)
     replay = make_cfg(tmp_path, "env=obstacle", "teleop=replay", f"teleop.dataset={tmp_path / 'raw'}",
                       f"paths.raw_dataset={tmp_path / 'replayed'}", "record.episodes=2")
-    out = record(replay)
+    out = run_stage("record", replay)
     assert out["episodes"] == 2
     a = load_columns(DatasetMeta(tmp_path / "raw"), ["action", "observation.state"])
     b = load_columns(DatasetMeta(tmp_path / "replayed"), ["action", "observation.state"])
@@ -104,8 +99,7 @@ def test_replay_reproduces_the_recorded_episodes(tmp_path, quiet):
 
 
 def test_ctrl_c_keeps_the_finished_episodes(tmp_path, quiet, monkeypatch):
-    from robo.env import teleop
-    from robo.env.record import record
+    from robo.teleop import scripted as teleop
 
     cfg = calibrated(tmp_path, "env=obstacle", "record.episodes=5")
     calls = {"n": 0}
@@ -118,17 +112,16 @@ def test_ctrl_c_keeps_the_finished_episodes(tmp_path, quiet, monkeypatch):
         return act(self, obs)
 
     monkeypatch.setattr(teleop.ScriptedTeleop, "act", interrupted)
-    out = record(cfg)
+    out = run_stage("record", cfg)
     assert out["interrupted"] and out["episodes"] == 2
     assert check_valid(cfg)["episodes"] == 2
 
 
 def test_record_pick_place_with_both_cameras(tmp_path, quiet):
     from robo.dataset.reader import LeRobotDataset
-    from robo.env.record import record
 
     cfg = calibrated(tmp_path, "env=pick_place", "record.episodes=1", "env.image_size=64")
-    out = record(cfg)
+    out = run_stage("record", cfg)
     assert out["episodes"] == 1
     ds = LeRobotDataset(tmp_path / "raw")
     item = ds[len(ds) - 1]
@@ -143,13 +136,12 @@ def test_record_pick_place_with_both_cameras(tmp_path, quiet):
 
 def test_same_record_seed_same_dataset(tmp_path, quiet):
     from robo.dataset.reader import DatasetMeta, load_columns
-    from robo.env.record import record
 
     cols = []
     for name in ("a", "b"):
         cfg = calibrated(tmp_path, "env=obstacle", "record.episodes=2", "record.seed=3",
                          f"paths.raw_dataset={tmp_path / name}")
-        record(cfg)
+        run_stage("record", cfg)
         meta = DatasetMeta(tmp_path / name)
         cols.append((load_columns(meta, ["action", "observation.state", "timestamp"]),
                      [meta.episode_metadata(e) for e in range(2)]))

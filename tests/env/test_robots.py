@@ -9,27 +9,26 @@ import pytest
 
 from robo.errors import RoboError
 from robo.robot import make_robot
-from robo.robot.config import SimRobotConfig
 from robo.robot.motors import HALF_TURN, unit_parameters
 from robo.env import make_env
-from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
+from robo_testing import preset
 
 
 @pytest.fixture(scope="module")
 def pick_env():
-    env = make_env(PickPlaceEnvConfig(cameras=[]))
+    env = make_env(preset("env", "pick_place", cameras=[]))
     yield env
     env.close()
 
 
 def robot_for(env, tmp_path, robot_id="arm_a", **kw):
-    robot = make_robot(SimRobotConfig(id=robot_id, **kw), env, str(tmp_path))
+    robot = make_robot(preset("robot", "sim", id=robot_id, **kw), env, str(tmp_path))
     robot.connect()
     return robot
 
 
 def test_units_differ_per_robot_id_and_are_reproducible(pick_env):
-    from robo.robot.sim import motor_specs
+    from robo.robot.sim.robot import motor_specs
 
     specs = motor_specs(pick_env)
     a, a2, b = (unit_parameters(i, specs) for i in ("arm_a", "arm_a", "arm_b"))
@@ -64,7 +63,7 @@ def test_uncalibrated_robot_reads_wrong_angles_calibrated_reads_right(pick_env, 
 
 
 def test_calibration_file_format_and_reload(tmp_path):
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     robot = robot_for(env, tmp_path, "arm_x")
     robot.calibrate()
     doc = json.loads((tmp_path / "arm_x.json").read_text())
@@ -78,7 +77,7 @@ def test_calibration_file_format_and_reload(tmp_path):
 
 
 def test_calibrated_robot_moves_to_commanded_joint_positions(tmp_path):
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     robot = robot_for(env, tmp_path)
     with pytest.raises(RoboError, match="robo calibrate"):
         robot.send_action(np.zeros(2))
@@ -96,7 +95,7 @@ def test_calibrated_robot_moves_to_commanded_joint_positions(tmp_path):
 
 
 def test_calibration_catches_a_stuck_joint(tmp_path):
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     robot = robot_for(env, tmp_path, stuck_motors=["elbow"])
     with pytest.raises(RoboError, match=r"'elbow'.*moved only 0 ticks"):
         robot.calibrate()
@@ -104,13 +103,13 @@ def test_calibration_catches_a_stuck_joint(tmp_path):
 
 
 def test_calibration_file_for_other_motors_is_rejected(tmp_path):
-    robot_for(make_env(ObstacleEnvConfig()), tmp_path).calibrate()
+    robot_for(make_env(preset("env", "obstacle")), tmp_path).calibrate()
     with pytest.raises(RoboError, match="run `robo calibrate env=pick_place robot.id=arm_a`"):
-        robot_for(make_env(PickPlaceEnvConfig(cameras=[])), tmp_path)
+        robot_for(make_env(preset("env", "pick_place", cameras=[])), tmp_path)
 
 
 def test_implausible_calibration_file_is_rejected(tmp_path):
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     robot_for(env, tmp_path).calibrate()
     path = tmp_path / "arm_a.json"
     doc = json.loads(path.read_text())

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robo.env import make_env
-from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
+from robo_testing import preset
 
 
 def rollout(env, seed: int, expert=None, plan=None):
@@ -29,7 +29,7 @@ def rollout(env, seed: int, expert=None, plan=None):
 
 @pytest.mark.parametrize("name", ["obstacle", "pick_place"])
 def test_expert_succeeds_on_100_seeded_episodes(name):
-    cfg = ObstacleEnvConfig() if name == "obstacle" else PickPlaceEnvConfig(cameras=[])
+    cfg = preset("env", "obstacle") if name == "obstacle" else preset("env", "pick_place", cameras=[])
     env = make_env(cfg)
     expert = env.expert()
     results, sides = [], []
@@ -45,7 +45,7 @@ def test_expert_succeeds_on_100_seeded_episodes(name):
 
 
 def test_obstacle_expert_coin_is_fair():
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     obs, info = env.reset(seed=0)
     ex = env.expert()
     left = 0
@@ -57,10 +57,10 @@ def test_obstacle_expert_coin_is_fair():
 
 def test_recorded_sides_are_balanced_within_40_60_percent():
     """The recorder hands the expert its sides in permuted pairs: 50/50, never drifting."""
-    from robo.env.teleop import ScriptedTeleop
+    from robo.teleop.scripted import ScriptedTeleop
 
     for seed in range(5):
-        teleop = ScriptedTeleop(None, make_env(ObstacleEnvConfig()), seed=seed)
+        teleop = ScriptedTeleop(None, make_env(preset("env", "obstacle")), seed=seed)
         sides = [teleop.mode(ep) for ep in range(100)]
         assert sides.count("left") == 50
         assert {tuple(sides[i:i + 2]) for i in range(0, 100, 2)} == {("left", "right"), ("right", "left")}
@@ -71,7 +71,7 @@ def test_recorded_sides_are_balanced_within_40_60_percent():
 
 def test_obstacle_sides_share_the_path_until_the_approach_point():
     """Left and right take the same way towards the post and part only near it (mirror images)."""
-    cfg = ObstacleEnvConfig()
+    cfg = preset("env", "obstacle")
     env = make_env(cfg)
     hands = {}
     for side in ("left", "right"):
@@ -97,7 +97,7 @@ def test_obstacle_sides_share_the_path_until_the_approach_point():
 
 
 def test_obstacle_expert_side_is_independent_of_the_start():
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     obs, info = env.reset(seed=3)
     sides = set()
     for k in range(20):  # one start, different expert draws: both sides occur
@@ -109,7 +109,7 @@ def test_obstacle_expert_side_is_independent_of_the_start():
 
 def test_the_mean_of_left_and_right_collides_with_the_obstacle():
     """What an MSE policy averaging the two modes would do: drive into the post."""
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
 
     class Draw:  # an rng stand-in forcing the side
         def __init__(self, u):
@@ -137,8 +137,8 @@ def test_the_mean_of_left_and_right_collides_with_the_obstacle():
 
 @pytest.mark.parametrize("name", ["obstacle", "pick_place"])
 def test_same_seed_same_episode_including_images(name):
-    cfg = (ObstacleEnvConfig(cameras=["top"], episode_seconds=1.0) if name == "obstacle"
-           else PickPlaceEnvConfig(episode_seconds=1.0))
+    cfg = (preset("env", "obstacle", cameras=["top"], episode_seconds=1.0) if name == "obstacle"
+           else preset("env", "pick_place", episode_seconds=1.0))
     env_a, env_b = make_env(cfg), make_env(cfg)
     sa, aa, ia, _, ma = rollout(env_a, 11)
     sb, ab, ib, _, mb = rollout(env_b, 11)
@@ -151,7 +151,7 @@ def test_same_seed_same_episode_including_images(name):
 
 
 def test_metadata_and_features():
-    env = make_env(PickPlaceEnvConfig(episode_seconds=0.2))
+    env = make_env(preset("env", "pick_place", episode_seconds=0.2))
     obs, info = env.reset(seed=5)
     meta = info["episode_metadata"]
     assert meta["seed"] == 5 and len(meta["cube"]) == 2 and len(meta["bin"]) == 2 and "cube_yaw" in meta
@@ -169,7 +169,7 @@ def test_metadata_and_features():
 
 
 def test_obstacle_state_is_joints_and_hand():
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     obs, info = env.reset(seed=0)
     state = obs["observation.state"]
     assert env.features["observation.state"]["names"] == ["shoulder", "elbow", "hand_x", "hand_y"]
@@ -181,7 +181,7 @@ def test_obstacle_state_is_joints_and_hand():
 def test_gymnasium_env_checker_passes():
     from gymnasium.utils.env_checker import check_env
 
-    env = make_env(ObstacleEnvConfig(cameras=["top"]))
+    env = make_env(preset("env", "obstacle", cameras=["top"]))
     check_env(env, skip_render_check=True)
 
 
@@ -192,7 +192,7 @@ def test_mujoco_gl_defaults_to_egl():
 
 
 def test_render_gives_the_top_view_without_adding_cameras_to_observations():
-    env = make_env(ObstacleEnvConfig())
+    env = make_env(preset("env", "obstacle"))
     env.reset(seed=0)
     img = env.render()
     assert img.shape == (96, 96, 3) and img.dtype == np.uint8 and img.std() > 5

@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
-from omegaconf import OmegaConf
+from robo_testing import preset
 
 from robo.eval.metrics import summarize, wilson_interval
-from robo.eval.report import write_report
+from robo.eval.report import report
 from robo.errors import RoboError
 
 
@@ -37,13 +37,11 @@ def test_report_table_metrics_and_chart(tmp_path: Path) -> None:
         eps = [{"success": i < wins, "collision": i >= wins, "return": 0.0, "length": 40,
                 "chunk_latency_ms": [5.0]} for i in range(50)]
         (d / "metrics.json").write_text(json.dumps({**summarize(eps), "policy": policy}))
-    cfg = OmegaConf.create({"paths": {"evaluations": str(tmp_path / "eval"), "report": str(tmp_path / "rep")},
-                            "report": {"policies": ["bc", "flow"]}})
-    figures = write_report(cfg)
+    options = preset("report")
+    figures = report(tmp_path / "eval", ["bc", "flow"], tmp_path / "rep", options)
     assert figures == {"bc.success_rate": 0.4, "flow.success_rate": 1.0}
     table = (tmp_path / "rep" / "report.md").read_text()
     assert "| bc | 40% | 28%–54% | 60% |" in table and "| flow | 100% | 93%–100% | 0% |" in table
     assert (tmp_path / "rep" / "success.png").stat().st_size > 5000
-    cfg.report.policies = ["bc", "act"]
     with pytest.raises(RoboError, match="act"):
-        write_report(cfg)
+        report(tmp_path / "eval", ["bc", "act"], tmp_path / "rep", options)

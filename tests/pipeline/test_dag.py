@@ -115,7 +115,7 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
     from mlflow.tracking import MlflowClient
 
     tiny = [a for o in TINY for a in ("-S", o)]
-    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "report.policies=[bc],[flow]", "-S", "train.seed=1,2")
+    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "pipeline.policies=[bc],[flow]", "-S", "train.seed=1,2")
     _dvc(repo, "queue", "start", "-j", "2")
     deadline = time.monotonic() + 900
     while time.monotonic() < deadline:
@@ -130,7 +130,7 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
     for exp in exps:
         data = exp["revs"][0]["data"]
         seed = data["params"]["params.yaml"]["data"]["train"]["seed"]
-        policies = data["params"]["params.yaml"]["data"]["report"]["policies"]
+        policies = data["params"]["params.yaml"]["data"]["pipeline"]["policies"]
         metrics = data["metrics"]
         assert len(policies) == 1, policies
         success = metrics[f"reports/eval/{policies[0]}/metrics.json"]["data"]["success_rate"]

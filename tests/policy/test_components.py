@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from safetensors.torch import save_file
 
 from robo.errors import RoboError
-from robo.policy.config import VisionConfig
+from robo_testing import vision
 from robo.policy.noise import DDPMSchedule, flow_times, make_betas
 from robo.policy.unet import ConditionalUnet1D, conv_tl, upsample_tl
 from robo.policy.vision import ImageEncoder, ResNetBackbone, SpatialSoftmax
@@ -28,7 +28,7 @@ def test_spatial_softmax_finds_the_bright_spot():
 
 
 def test_resnet18_layout_names():
-    cfg = VisionConfig(channels=[64, 128, 256, 512], blocks=2, norm="batch", maxpool=True)
+    cfg = vision(channels=[64, 128, 256, 512], blocks=2, norm="batch", maxpool=True)
     keys = set(ResNetBackbone(cfg).state_dict())
     for key in ("conv1.weight", "bn1.running_mean", "layer1.1.conv2.weight", "layer2.0.downsample.0.weight",
                 "layer4.1.bn2.bias"):
@@ -38,7 +38,7 @@ def test_resnet18_layout_names():
 
 
 def test_pretrained_weights_load_from_safetensors(tmp_path):
-    cfg = VisionConfig(channels=[8, 16], keypoints=4, feature_dim=8)
+    cfg = vision(channels=[8, 16], keypoints=4, feature_dim=8)
     donor = ImageEncoder(cfg, (3, 32, 32))
     path = tmp_path / "encoder.safetensors"
     save_file({f"backbone.{k}": v.contiguous() for k, v in donor.backbone.state_dict().items()}, str(path))
@@ -47,7 +47,7 @@ def test_pretrained_weights_load_from_safetensors(tmp_path):
     assert fresh.load_pretrained(path) == len(donor.backbone.state_dict())
     x = torch.rand(2, 3, 32, 32)
     assert torch.equal(fresh.feature_map(x), donor.feature_map(x))
-    wrong = ImageEncoder(VisionConfig(channels=[4, 16], keypoints=4, feature_dim=8), (3, 32, 32))
+    wrong = ImageEncoder(vision(channels=[4, 16], keypoints=4, feature_dim=8), (3, 32, 32))
     with pytest.raises(RoboError, match="shape"):
         wrong.load_pretrained(path)
     with pytest.raises(RoboError, match="no file"):
@@ -55,7 +55,7 @@ def test_pretrained_weights_load_from_safetensors(tmp_path):
 
 
 def test_random_crop_in_training_centre_crop_in_eval():
-    enc = ImageEncoder(VisionConfig(channels=[8], keypoints=4, feature_dim=8, crop=[24, 24]), (3, 32, 32))
+    enc = ImageEncoder(vision(channels=[8], keypoints=4, feature_dim=8, crop=[24, 24]), (3, 32, 32))
     x = torch.arange(32.0).view(1, 1, 1, 32).expand(6, 3, 32, 32)
     enc.eval()
     assert enc.crop_images(x)[0, 0, 0, 0].item() == 4.0

@@ -5,15 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from policy_helpers import NAMES, table_stats, tiny_config
+from policy_helpers import NAMES, table_stats
+from robo_testing import tiny_policy
 
 from robo.errors import RoboError
-from robo.policy import POLICIES, delta_timestamps, make_policy
+from robo.policy import POLICIES, make_policy
 from robo.policy.base import observation_to_batch
 from robo.policy.normalize import Normalizer
-from robo.train.synthetic import synthetic_features
+from robo.dataset.synthetic import features as synthetic_features
 
-FEATS = synthetic_features(state_dim=4, action_dim=3, cameras=("top",), image_size=32)
+FEATS = synthetic_features(cameras=("top",), size=32, dim=4, action_dim=3)
 
 
 def batch_for(cfg, b=4):
@@ -30,15 +31,15 @@ def batch_for(cfg, b=4):
 def test_registry_names_and_typo():
     assert POLICIES.names() == sorted(NAMES)
     with pytest.raises(RoboError, match="did you mean 'diffusion'"):
-        POLICIES.get("difusion")
+        POLICIES.config("difusion")
 
 
 def test_delta_timestamps_follow_the_config():
-    d = delta_timestamps(tiny_config("diffusion", n_obs_steps=2, horizon=8), 10, FEATS)
+    d = tiny_policy("diffusion", n_obs_steps=2, horizon=8).delta_timestamps(10, FEATS)
     assert d["observation.state"] == [-0.1, 0.0]
     assert d["observation.images.top"] == [-0.1, 0.0]
     assert d["action"] == pytest.approx([k / 10 for k in range(-1, 7)])
-    d = delta_timestamps(tiny_config("act", horizon=8, cameras=[]), 10, FEATS)
+    d = tiny_policy("act", horizon=8, cameras=[]).delta_timestamps(10, FEATS)
     assert d == {"observation.state": [0.0], "action": pytest.approx([k / 10 for k in range(8)])}
 
 
@@ -46,7 +47,7 @@ def test_delta_timestamps_follow_the_config():
 @pytest.mark.parametrize("cameras", [[], None])
 def test_loss_and_chunk_shapes(name, cameras):
     torch.manual_seed(0)
-    cfg = tiny_config(name, cameras=cameras)
+    cfg = tiny_policy(name, cameras=cameras)
     policy = make_policy(cfg, FEATS, table_stats(FEATS))
     assert policy.image_keys == ([] if cameras == [] else ["observation.images.top"])
     loss, logs = policy.compute_loss(batch_for(cfg))
@@ -65,7 +66,7 @@ def test_loss_and_chunk_shapes(name, cameras):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_select_action_queue(name, monkeypatch):
-    cfg = tiny_config(name, cameras=[])
+    cfg = tiny_policy(name, cameras=[])
     policy = make_policy(cfg, FEATS, table_stats(FEATS))
     calls = []
     real = policy.predict_action_chunk
@@ -91,7 +92,7 @@ def test_select_action_queue(name, monkeypatch):
 
 
 def test_act_temporal_ensembling_averages_overlapping_chunks(monkeypatch):
-    cfg = tiny_config("act", cameras=[], n_action_steps=1, temporal_ensemble_coeff=0.5)
+    cfg = tiny_policy("act", cameras=[], n_action_steps=1, temporal_ensemble_coeff=0.5)
     policy = make_policy(cfg, FEATS, table_stats(FEATS))
     chunks = iter([torch.arange(8.0).view(1, 8, 1).expand(1, 8, 3) + 10 * k for k in range(3)])
     monkeypatch.setattr(policy, "predict_action_chunk", lambda obs, generator=None: next(chunks))
@@ -105,12 +106,12 @@ def test_act_temporal_ensembling_averages_overlapping_chunks(monkeypatch):
 
 
 def test_set_execution_switches_act_to_temporal_ensembling():
-    policy = make_policy(tiny_config("act", cameras=[]), FEATS, table_stats(FEATS))
+    policy = make_policy(tiny_policy("act", cameras=[]), FEATS, table_stats(FEATS))
     policy.set_execution(temporal_ensemble_coeff=0.01)
     assert policy.config.n_action_steps == 1 and policy.config.temporal_ensemble_coeff == 0.01
     assert policy.select_action({"observation.state": torch.zeros(1, 4)}).shape == (1, 3)
     with pytest.raises(RoboError, match="act option"):
-        make_policy(tiny_config("bc", cameras=[]), FEATS, table_stats(FEATS)).set_execution(temporal_ensemble_coeff=0.1)
+        make_policy(tiny_policy("bc", cameras=[]), FEATS, table_stats(FEATS)).set_execution(temporal_ensemble_coeff=0.1)
     with pytest.raises(RoboError, match="n_action_steps"):
         policy.set_execution(n_action_steps=99)
 
@@ -136,9 +137,9 @@ def test_missing_stats_and_bad_camera_are_user_errors():
     stats = table_stats(FEATS)
     del stats["action"]
     with pytest.raises(RoboError, match="action"):
-        make_policy(tiny_config("bc"), FEATS, stats)
+        make_policy(tiny_policy("bc"), FEATS, stats)
     with pytest.raises(RoboError, match="policy.cameras"):
-        make_policy(tiny_config("bc", cameras=["wrist"]), FEATS, table_stats(FEATS))
+        make_policy(tiny_policy("bc", cameras=["wrist"]), FEATS, table_stats(FEATS))
 
 
 def test_observation_from_env_layout():
@@ -147,7 +148,7 @@ def test_observation_from_env_layout():
     batch = observation_to_batch(obs, task="go")
     assert batch["observation.images.top"].shape == (1, 3, 32, 32)
     assert batch["observation.images.top"].max() == 1.0 and batch["task"] == ["go"]
-    policy = make_policy(tiny_config("bc"), FEATS, table_stats(FEATS))
+    policy = make_policy(tiny_policy("bc"), FEATS, table_stats(FEATS))
     # uint8 HWC frames straight from an env are accepted too
     raw = {"observation.state": torch.ones(1, 4), "observation.images.top": torch.from_numpy(obs["observation.images.top"])[None]}
     assert torch.allclose(policy.predict_action_chunk(raw), policy.predict_action_chunk(batch))

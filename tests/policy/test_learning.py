@@ -4,27 +4,28 @@ from __future__ import annotations
 
 import pytest
 import torch
-from policy_helpers import NAMES, tiny_config
+from policy_helpers import NAMES
+from robo_testing import tiny_policy
 
 from robo.policy import make_policy
-from robo.train.config import TrainConfig
+from robo_testing import preset
 from robo.train.data import read_meta, windowed_dataset
-from robo.train.synthetic import write_dataset
+from robo.dataset.synthetic import make_dataset
 from robo.train.trainer import fit
 
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """6 episodes x 40 frames, state + one 32x32 camera, written through the real DatasetWriter."""
-    return write_dataset(tmp_path_factory.mktemp("rec") / "ds", episodes=6, length=40, cameras=("top",))
+    return make_dataset(tmp_path_factory.mktemp("rec") / "ds", episodes=6, frames=40, cameras=("top",), dim=4, action_dim=2, codec="h264", motion="bimodal")
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_loss_drops_on_a_recorded_dataset(name, recorded, tmp_path):
     fps, features, stats = read_meta(recorded)
-    cfg = tiny_config(name)
+    cfg = tiny_policy(name)
     dataset = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
-    tcfg = TrainConfig(steps=150, batch_size=16, lr=2e-3 if name != "act" else 1e-3, warmup_steps=5,
+    tcfg = preset("train", steps=150, batch_size=16, lr=2e-3 if name != "act" else 1e-3, warmup_steps=5,
                        log_every=10, save_every=1000)
     out = fit(cfg, tcfg, dataset, features=features, stats=stats, fps=fps, out_dir=tmp_path / "ckpt",
               show_progress=False)
@@ -40,7 +41,7 @@ STATS_1D = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k 
 def train_toy(name: str, steps: int, **overrides):
     """Same input every time; the target chunk is all -1 or all +1 with equal odds."""
     torch.manual_seed(0)
-    cfg = tiny_config(name, cameras=[], **overrides)
+    cfg = tiny_policy(name, cameras=[], **overrides)
     policy = make_policy(cfg, STATE_1D, STATS_1D)
     opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
     b = 64

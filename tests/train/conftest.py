@@ -5,12 +5,12 @@ from __future__ import annotations
 import pytest
 import torch
 
-from robo.train.synthetic import write_dataset
+from robo.dataset.synthetic import make_dataset
 
 
 @pytest.fixture(scope="session")
 def recorded(tmp_path_factory):
-    return write_dataset(tmp_path_factory.mktemp("train") / "ds", episodes=4, length=30, cameras=("top",))
+    return make_dataset(tmp_path_factory.mktemp("train") / "ds", episodes=4, frames=30, cameras=("top",), dim=4, action_dim=2, codec="h264", motion="bimodal")
 
 
 @pytest.fixture(autouse=True)

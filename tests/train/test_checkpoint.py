@@ -6,11 +6,11 @@ import json
 
 import pytest
 import torch
-from train_helpers import tiny
+from robo_testing import tiny_policy
 
 from robo.errors import RoboError
 from robo.train import checkpoint as ckpt
-from robo.train.config import TrainConfig
+from robo_testing import preset
 from robo.train.data import read_meta, windowed_dataset
 from robo.train.trainer import fit
 
@@ -21,9 +21,9 @@ def trained(recorded, tmp_path_factory):
     fps, features, stats = read_meta(recorded)
     out = {}
     for name in ("bc", "act", "diffusion", "flow"):
-        cfg = tiny(name)
+        cfg = tiny_policy(name)
         folder = tmp_path_factory.mktemp(name) / "ckpt"
-        fit(cfg, TrainConfig(steps=6, batch_size=4, warmup_steps=1, log_every=3), windowed_dataset(
+        fit(cfg, preset("train", steps=6, batch_size=4, warmup_steps=1, log_every=3), windowed_dataset(
             recorded, cfg.delta_timestamps(fps, features)), features=features, stats=stats, fps=fps,
             out_dir=folder, dataset_info=ckpt.dataset_fingerprint(recorded), show_progress=False)
         out[name] = folder

@@ -5,11 +5,11 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from train_helpers import tiny
+from robo_testing import tiny_policy
 from safetensors.torch import load_file
 
 from robo.errors import RoboError
-from robo.train.config import TrainConfig
+from robo_testing import preset
 from robo.train.data import ResumableSampler, read_meta, windowed_dataset
 from robo.train.trainer import fit, lr_factor
 
@@ -17,9 +17,16 @@ from robo.train.trainer import fit, lr_factor
 def test_sampler_stream_is_a_function_of_seed_and_step():
     full = list(ResumableSampler(10, 4, seed=3, start_step=0, end_step=6))
     tail = list(ResumableSampler(10, 4, seed=3, start_step=2, end_step=6))
-    assert tail == full[8:]
-    assert sorted(full[:10]) == list(range(10))  # each pass is a permutation
+    assert len(full) == 6 and all(len(b) == 4 for b in full)
+    assert tail == full[2:]
+    flat = [i for b in full for i in b]
+    assert sorted(flat[:10]) == list(range(10))  # each pass is a permutation
     assert full != list(ResumableSampler(10, 4, seed=4, start_step=0, end_step=6))
+    # two ranks share each step's samples: disjoint halves of the one-process batch of 8
+    one = ResumableSampler(10, 8, seed=3, start_step=0, end_step=6)
+    ranks = [ResumableSampler(10, 4, seed=3, start_step=0, end_step=6, rank=r, world=2) for r in (0, 1)]
+    for a, b, both in zip(*ranks, one):
+        assert a + b == both
 
 
 def test_warmup_then_cosine():
@@ -32,9 +39,9 @@ def test_warmup_then_cosine():
 @pytest.mark.parametrize("name", ["diffusion", "act"])
 def test_resume_equivalence(name, recorded, tmp_path):
     fps, features, stats = read_meta(recorded)
-    cfg = tiny(name)
+    cfg = tiny_policy(name)
     ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
-    base = TrainConfig(steps=12, batch_size=4, warmup_steps=2, log_every=3, save_every=3, seed=5)
+    base = preset("train", steps=12, batch_size=4, warmup_steps=2, log_every=3, save_every=3, seed=5)
     kw = dict(features=features, stats=stats, fps=fps, show_progress=False)
     full = fit(cfg, base, ds, out_dir=tmp_path / "full", **kw)
     fit(cfg, dataclasses.replace(base, stop_after=6), ds, out_dir=tmp_path / "half", **kw)
@@ -55,7 +62,7 @@ def test_resume_equivalence(name, recorded, tmp_path):
 
 def test_resume_without_checkpoint_is_a_user_error(recorded, tmp_path):
     fps, features, stats = read_meta(recorded)
-    cfg = tiny("bc")
+    cfg = tiny_policy("bc")
     with pytest.raises(RoboError, match="nothing to resume"):
-        fit(cfg, TrainConfig(steps=4, resume=True), windowed_dataset(recorded, cfg.delta_timestamps(fps, features)),
+        fit(cfg, preset("train", steps=4, resume=True), windowed_dataset(recorded, cfg.delta_timestamps(fps, features)),
             features=features, stats=stats, fps=fps, out_dir=tmp_path / "none", show_progress=False)

@@ -40,9 +40,9 @@ def test_multirun_runs_one_process_per_job_and_groups_runs(project: Path) -> Non
 
 def test_multirun_rejects_a_bad_job_before_running_any(project: Path) -> None:
     fake_evals(project)
-    out = robo("report", "-m", "paths.report=out/a,out/b", "report.polices=[bc]", "tracking=off", cwd=project)
+    out = robo("report", "-m", "paths.report=out/a,out/b", "pipeline.polices=[bc]", "tracking=off", cwd=project)
     assert out.returncode != 0
-    assert "report.policies" in out.stderr
+    assert "pipeline.policies" in out.stderr
     assert "job pid" not in out.stderr and not (project / "out").exists()
 
 
@@ -53,9 +53,9 @@ def test_failing_job_fails_the_sweep(project: Path) -> None:
 
 def test_sweep_jobs_get_their_own_outputs(project: Path) -> None:
     fake_evals(project)
-    out = robo("report", "-m", "report.policies=[bc],[flow]", "tracking=off", cwd=project)
+    out = robo("report", "-m", "pipeline.policies=[bc],[flow]", "tracking=off", cwd=project)
     assert out.returncode == 0, out.stderr
-    first = (project / "reports" / "report@report.policies=[bc],tracking=off" / "report.md").read_text()
-    second = (project / "reports" / "report@report.policies=[flow],tracking=off" / "report.md").read_text()
+    first = (project / "reports" / "report@pipeline.policies=[bc],tracking=off" / "report.md").read_text()
+    second = (project / "reports" / "report@pipeline.policies=[flow],tracking=off" / "report.md").read_text()
     assert "| bc |" in first and "| flow |" not in first
     assert "| flow |" in second and "| bc |" not in second

@@ -1,50 +1,25 @@
-"""Teleoperation sources for recording: the task's scripted expert, or replayed dataset actions."""
+"""replay: the recorded actions of an existing dataset, each episode from its recorded seed."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
+from robo.config.schema import param
 from robo.errors import RoboError
+from robo.teleop.config import TeleopConfig
 
 
-class ScriptedTeleop:
-    """The task's expert; takes are random (seeded), so a failed one is worth re-recording.
+@dataclass
+class ReplayConfig(TeleopConfig):
+    dataset: str = param("dataset whose actions are replayed (record into another paths.raw_dataset)")
+    episodes: Optional[list[int]] = param("source episodes to replay, cycled; null: all, in order")
 
-    An expert with several modes (obstacle: left/right) gets them in permuted blocks: each
-    run of len(modes) episodes holds every mode once, in a random order. Each episode is still
-    50/50 and independent of its start, and a dataset's split cannot drift outside 40-60%.
-    """
-
-    name = "scripted"
-    deterministic = False
-
-    def __init__(self, cfg, env, seed: int = 0):
-        self.env = env
-        self.expert = env.expert()
-        self.seed = int(seed)
-        self.metadata: dict = {}
-        self.done = False
-
-    def episode_seed(self, index: int, default: int) -> int:
-        return default
-
-    def mode(self, episode: int) -> str | None:
-        modes = tuple(getattr(self.expert, "modes", ()))
-        if len(modes) < 2:
-            return None
-        block, pos = divmod(int(episode), len(modes))
-        order = np.random.default_rng([self.seed, block, 2]).permutation(len(modes))
-        return modes[int(order[pos])]
-
-    def reset(self, obs: dict, info: dict, rng: np.random.Generator, index: int, episode: int) -> None:
-        self.expert.reset(obs, info, rng, mode=self.mode(episode))
-        self.metadata = dict(self.expert.metadata)
-        self.done = False
-
-    def act(self, obs: dict) -> np.ndarray:
-        return self.expert.act(obs)
+    def build(self, env, seed):
+        return ReplayTeleop(self, env)
 
 
 class ReplayTeleop:
@@ -103,9 +78,4 @@ class ReplayTeleop:
         return np.asarray(a, dtype=np.float32)
 
 
-def make_teleop(cfg, env, seed: int = 0):
-    if cfg.name == "scripted":
-        return ScriptedTeleop(cfg, env, seed)
-    if cfg.name == "replay":
-        return ReplayTeleop(cfg, env)
-    raise RoboError(f"teleop={cfg.name}: unknown (valid: replay, scripted)")
+CONFIG = ReplayConfig

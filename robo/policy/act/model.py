@@ -47,10 +47,6 @@ class ACTPolicy(Policy):
 
     def __init__(self, config, features, stats, *, load_pretrained: bool = True):
         super().__init__(config, features, stats, load_pretrained=load_pretrained)
-        if config.n_obs_steps != 1:
-            raise RoboError("policy.n_obs_steps must be 1 for act (it reads the current frame)")
-        if config.temporal_ensemble_coeff is not None and config.n_action_steps != 1:
-            raise RoboError("act with policy.temporal_ensemble_coeff needs policy.n_action_steps=1")
         d, h = config.dim_model, config.horizon
         # posterior encoder over [CLS, state, actions] (training only)
         self.vae_cls = nn.Parameter(torch.zeros(1, 1, d))

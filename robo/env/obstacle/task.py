@@ -19,6 +19,7 @@ import numpy as np
 
 from robo.env.base import MujocoTask
 from robo.env.render import visual_block
+from robo.env.trajectory import along_path, catmull_rom, min_jerk
 
 L1 = 0.14  # upper link, shoulder to elbow
 L2 = 0.14  # lower link, elbow to hand
@@ -76,32 +77,6 @@ def inverse_kinematics(p: np.ndarray) -> np.ndarray:
     q2 = float(np.arccos(np.clip(c2, -1.0, 1.0)))
     q1 = float(np.arctan2(y, x) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2)))
     return np.array([q1, q2])
-
-
-def min_jerk(tau: np.ndarray) -> np.ndarray:
-    """Smooth 0→1 time scaling with zero velocity and acceleration at both ends."""
-    tau = np.clip(tau, 0.0, 1.0)
-    return tau**3 * (10 - 15 * tau + 6 * tau**2)
-
-
-def catmull_rom(points: np.ndarray, per_segment: int = 64) -> np.ndarray:
-    """Dense C1 curve through `points` (uniform Catmull-Rom, ends extended straight)."""
-    p = np.concatenate([2 * points[:1] - points[1:2], points, 2 * points[-1:] - points[-2:-1]])
-    u = np.linspace(0.0, 1.0, per_segment, endpoint=False)[:, None]
-    out = []
-    for i in range(1, len(p) - 2):
-        p0, p1, p2, p3 = p[i - 1], p[i], p[i + 1], p[i + 2]
-        m1, m2 = (p2 - p0) / 2, (p3 - p1) / 2
-        out.append((2 * u**3 - 3 * u**2 + 1) * p1 + (u**3 - 2 * u**2 + u) * m1
-                   + (-2 * u**3 + 3 * u**2) * p2 + (u**3 - u**2) * m2)
-    return np.concatenate(out + [points[-1:]])
-
-
-def along_path(path: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Points at fractions `s` of the arc length of the polyline `path`."""
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    target = np.clip(s, 0.0, 1.0) * arc[-1]
-    return np.stack([np.interp(target, arc, path[:, k]) for k in range(path.shape[1])], axis=1)
 
 
 class ObstacleEnv(MujocoTask):

@@ -14,16 +14,16 @@ from robo.config.compose import compose, load_params
 from robo.config.validate import validate
 from robo.errors import ConfigError
 from robo.stage import Stage
-from stages import STAGES
+from stages import stages
 
 
 def test_help_lists_every_stage(project: Path) -> None:
     out = robo("--help", cwd=project)
     assert out.returncode == 0
-    names = ["calibrate", "record", "validate", "annotate", "stats", "train", "eval", "report", "deploy"]
+    names = ["annotate", "calibrate", "eval", "record", "report", "stats", "train", "validate"]
     for name in names:
         assert f"\n  {name} " in out.stdout, name
-    assert STAGES == names
+    assert list(stages()) == names  # found in stages/, no list to keep
 
 
 def test_cfg_prints_resolved_yaml_with_choice(project: Path) -> None:
@@ -119,13 +119,13 @@ def test_compose_check_passes_then_fails_after_edit(project: Path) -> None:
 
 
 def test_committed_params_yaml_is_fresh() -> None:
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     out = robo("compose", "--check", cwd=root)
     assert out.returncode == 0, out.stderr
 
 
 def test_no_executing_resolvers_in_conf() -> None:
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     for path in (root / "conf").rglob("*.yaml"):
         text = path.read_text()
         assert "${now:" not in text and "${eval:" not in text and "_target_" not in text, path

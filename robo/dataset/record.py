@@ -16,7 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from robo import tracking
+from robo.dataset.config import RecordConfig
+from robo.env.config import TaskConfig
 from robo.errors import RoboError
+from robo.robot.config import RobotConfig
+from robo.teleop.config import TeleopConfig
 
 
 def episode_seed(base: int, episode: int, attempt: int) -> int:
@@ -97,37 +101,36 @@ def record_episode(robot, teleop, writer, task: str, seed: int, index: int, fps:
     return robot.last_info, n
 
 
-def record(cfg) -> dict:
-    """Record `record.episodes` episodes (more, on resume) into paths.raw_dataset."""
+def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: RecordConfig, *,
+           dataset: str | Path, calibration_dir: str | Path) -> dict:
+    """Record `options.episodes` episodes (more, on resume) into `dataset`."""
     from robo.console import progress
-    from robo.robot import make_robot
     from robo.env import make_env
-    from robo.env.teleop import make_teleop
+    from robo.robot import make_robot
+    from robo.teleop import make_teleop
 
-    rc = cfg.record
-    if rc.episodes < 1 or rc.max_attempts < 1:
-        raise RoboError(f"record.episodes={rc.episodes}, record.max_attempts={rc.max_attempts}: both must be >= 1")
-    env = make_env(cfg.env)
-    robot = make_robot(cfg.robot, env, str(cfg.paths.calibration))
-    robot.connect()
-    robot.require_calibration()  # before touching the dataset folder
-    root = Path(str(cfg.paths.raw_dataset))
-    if cfg.teleop.name == "replay" and Path(str(cfg.teleop.dataset)).resolve() == root.resolve():
-        raise RoboError(f"teleop.dataset={cfg.teleop.dataset} is the dataset being recorded "
+    rc = options
+    task = make_env(env)
+    arm = make_robot(robot, task, str(calibration_dir))
+    arm.connect()
+    arm.require_calibration()  # before touching the dataset folder
+    root = Path(str(dataset))
+    if teleop.name == "replay" and Path(str(teleop.dataset)).resolve() == root.resolve():
+        raise RoboError(f"teleop.dataset={teleop.dataset} is the dataset being recorded "
                         "(paths.raw_dataset); record the replay into another folder, e.g. "
                         "paths.raw_dataset=data/replayed")
-    teleop = make_teleop(cfg.teleop, env, int(rc.seed))
-    writer = open_writer(root, env, rc)
+    source = make_teleop(teleop, task, int(rc.seed))
+    writer = open_writer(root, task, rc)
     first = writer.num_episodes
     target = first + int(rc.episodes)
-    task = str(cfg.env.task)
-    discard = bool(rc.discard_failed) and not teleop.deterministic
+    instruction = str(env.task)
+    discard = bool(rc.discard_failed) and not source.deterministic
     frames = discarded = failed_kept = 0
     interrupted = False
     wall0 = time.perf_counter()
     try:
         with progress() as bar:
-            job = bar.add_task(f"record {cfg.env.name}", total=int(rc.episodes))
+            job = bar.add_task(f"record {env.name}", total=int(rc.episodes))
 
             def show(in_take: int = 0) -> None:
                 q = writer.queue_state()
@@ -137,12 +140,12 @@ def record(cfg) -> dict:
             while writer.num_episodes < target:
                 ep = writer.num_episodes
                 for attempt in range(int(rc.max_attempts)):
-                    seed = teleop.episode_seed(ep - first, episode_seed(rc.seed, ep, attempt))
-                    info, n = record_episode(robot, teleop, writer, task, seed, ep - first, env.fps,
+                    seed = source.episode_seed(ep - first, episode_seed(rc.seed, ep, attempt))
+                    info, n = record_episode(arm, source, writer, instruction, seed, ep - first, task.fps,
                                              bool(rc.realtime), tick=show)
                     success = bool(info.get("is_success", False))
                     if success or not discard:
-                        meta = {**info["episode_metadata"], **teleop.metadata, "success": success,
+                        meta = {**info["episode_metadata"], **source.metadata, "success": success,
                                 "attempt": attempt, "frames": n}
                         if "collision" in info:
                             meta["collision"] = bool(info["collision"])
@@ -154,7 +157,7 @@ def record(cfg) -> dict:
                     discarded += 1
                 else:
                     raise RoboError(
-                        f"episode {ep}: {rc.max_attempts} takes of the {teleop.name} teleop failed in a "
+                        f"episode {ep}: {rc.max_attempts} takes of the {source.name} teleop failed in a "
                         "row; check the env config, or set record.discard_failed=false to keep them")
                 elapsed = time.perf_counter() - wall0
                 bar.advance(job)
@@ -165,8 +168,8 @@ def record(cfg) -> dict:
         interrupted = True
     finally:
         writer.close()  # drops an unsaved episode, waits for the encoder
-        robot.disconnect()
-        env.close()
+        arm.disconnect()
+        task.close()
     wall = time.perf_counter() - wall0
     from robo.console import console
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from robo.env.base import MujocoTask
 from robo.env.ik import SiteIK, rot_z
-from robo.env.obstacle import min_jerk
+from robo.env.trajectory import min_jerk
 from robo.env.render import visual_block
 
 ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")

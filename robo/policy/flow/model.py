@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import torch
 
-from robo.policy.diffusion import UNetChunkPolicy
+from robo.policy.unet_policy import UNetChunkPolicy
 from robo.policy.noise import flow_times
 
 

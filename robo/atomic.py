@@ -1,0 +1,93 @@
+"""Durable writes, the one way robo writes a file or a folder others read.
+
+A file is written to a hidden temporary sibling (`.<name>.<pid>.tmp`: no reader's glob matches
+it), fsynced, renamed over the target and the directory fsynced: after a crash a reader sees
+either the old file or the new one, never a torn one. A folder is filled under a temporary
+name, every file and the folder fsynced, then swapped in the same way.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+
+def fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_dir(path: Path) -> None:
+    fsync_file(path)  # a directory opened read-only fsyncs like a file on Linux
+
+
+def tmp_path(path: Path) -> Path:
+    """Hidden temporary sibling: not matched by LeRobot's `*.parquet` / `*.mp4` globs."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def commit(tmp: Path, path: Path) -> None:
+    """fsync a finished temporary file, rename it over `path`, fsync the directory."""
+    fsync_file(tmp)
+    os.replace(tmp, path)
+    fsync_dir(path.parent)
+
+
+@contextlib.contextmanager
+def writing(path: str | Path) -> Iterator[Path]:
+    """`with writing(p) as tmp:` write `tmp` with any library; committed to `p` on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = tmp_path(path)
+    try:
+        yield tmp
+        commit(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    with writing(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(data)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    write_bytes(path, text.encode())
+
+
+def write_json(path: str | Path, obj: Any, indent: int | None = 2,
+               default: Callable[[Any], Any] | None = None) -> None:
+    write_text(path, json.dumps(obj, indent=indent, default=default) + "\n")
+
+
+def fsync_tree(folder: Path) -> None:
+    """fsync every file and directory below `folder`, then `folder` itself."""
+    for dirpath, _, files in os.walk(folder):
+        for name in files:
+            fsync_file(Path(dirpath) / name)
+        fsync_dir(Path(dirpath))
+
+
+def replace_dir(tmp: Path, dst: Path) -> None:
+    """Swap a finished folder into place durably; an older version is removed after the swap."""
+    fsync_tree(tmp)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if dst.exists():
+        old = dst.with_name(f".{dst.name}.old")
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(dst, old)
+        os.replace(tmp, dst)
+        fsync_dir(dst.parent)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, dst)
+        fsync_dir(dst.parent)

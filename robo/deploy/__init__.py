@@ -1,1 +1,0 @@
-"""Asynchronous policy serving (a later issue)."""
