@@ -17,19 +17,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-import robo.env  # noqa: E402,F401
+import robo  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco loads)
 
 
 def main() -> None:
+    from robo.config import preset
+    from robo.dataset.record import episode_seed
     from robo.env import make_env
-    from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
-    from robo.env.record import episode_seed
-    from robo.env.teleop import ScriptedTeleop
+    from robo.teleop.scripted import ScriptedTeleop
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=100)
     args = ap.parse_args()
-    for cfg in (ObstacleEnvConfig(), PickPlaceEnvConfig(cameras=[])):
+    for cfg in (preset("env", "obstacle"), preset("env", "pick_place", cameras=[])):
         env = make_env(cfg)
         teleop = ScriptedTeleop(None, env, seed=0)
         ok, sides, frames, collisions = 0, [], 0, 0

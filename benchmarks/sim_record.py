@@ -21,30 +21,31 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import robo.env  # noqa: E402,F401  (sets MUJOCO_GL before mujoco loads)
+import robo  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco loads)
 
 
 def one_run(episodes: int, codec: str, work: Path, profile: bool) -> tuple[float, dict]:
-    from robo.config.compose import compose
-    from robo.config.validate import validate
-    from robo.robot.calibrate import calibrate
-    from robo.env.record import record
+    from robo.config import compose, validate
+    from stages import stages
+
+    def stage(name, cfg):  # the stage's own run(), what `robo record` executes
+        return stages()[name].fn(stages()[name].view(cfg))
 
     cal, raw = work / "cal", work / "raw"
     over = ["env=pick_place", f"paths.calibration={cal}", f"paths.raw_dataset={raw}",
             "tracking.enabled=false", f"record.episodes={episodes}", f"record.video_codec={codec}",
             "env.image_size=96"]
     cfg = validate(compose(over, root=ROOT))
-    calibrate(cfg)
+    stage("calibrate", cfg)
     t0, c0 = time.perf_counter(), time.process_time()
     if profile:
         import cProfile
         import pstats
         prof = cProfile.Profile()
-        out = prof.runcall(record, cfg)
+        out = prof.runcall(stage, "record", cfg)
         pstats.Stats(prof).sort_stats("tottime").print_stats(15)
     else:
-        out = record(cfg)
+        out = stage("record", cfg)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out["cpu_ms_per_frame"] = 1e3 * cpu / out["frames"]  # all threads: sim, render, encoding
     return out["frames"] / wall, out

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import robo.env  # noqa: E402  (sets MUJOCO_GL=egl before mujoco loads)
+import robo  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco loads)
 from robo.env import render as rd  # noqa: E402
 
 
@@ -41,13 +41,12 @@ def ablations() -> dict[str, str]:
 def make(task: str, variant: str, visual: str | None):
     """The task env with cameras: `default` is MuJoCo's defaults (and shadow-casting lights);
     otherwise `visual` replaces the tuned <visual> block (None: tuned as is)."""
-    from robo.env.config import ObstacleEnvConfig, PickPlaceEnvConfig
-    from robo.env.obstacle import ObstacleEnv
-    from robo.env.pick_place import PickPlaceEnv
+    from robo.config import preset
+    from robo.env.obstacle.task import ObstacleEnv
+    from robo.env.pick_place.task import PickPlaceEnv
 
     cls = ObstacleEnv if task == "obstacle" else PickPlaceEnv
-    cfg = ObstacleEnvConfig(cameras=["top"]) if task == "obstacle" else PickPlaceEnvConfig()
-    cfg.image_size = 96
+    cfg = preset("env", task, image_size=96, **({"cameras": ["top"]} if task == "obstacle" else {}))
     if variant == "default":
         return cls(cfg, fast_visual=False)
     saved, build = rd.FAST_VISUAL, cls.build_xml

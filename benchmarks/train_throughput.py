@@ -1,61 +1,62 @@
-"""Training throughput per policy: samples/s and the share of step time spent waiting for data.
+"""Training throughput per policy, as the trainer sees it: samples/s and the share of step time
+spent waiting for data.
 
-    .venv/bin/python benchmarks/train_throughput.py [--steps 40] [--batch-size 64] [--threads 2]
-        [--cameras top] [--num-workers 0] [--policies bc act diffusion flow]
+    .venv/bin/python benchmarks/train_throughput.py [--experiment pick_place_cpu] [--steps 60]
+        [--runs 3] [--threads 2] [--policies bc act diffusion flow]
 
-Records a small synthetic dataset through the real writer (state, optionally 96x96 cameras),
-loads it with WindowedDataset and trains each default CPU config on the Lightning Trainer for a
-few steps. Data wait = time between the end of one step and the start of the next (fetch +
-collate + transfer) over the whole step time; the goal is under 10%.
+Composes the policy presets and the `train` node of a Hydra experiment (default: the pick_place
+CPU preset, two 96x96 cameras), records a synthetic dataset of the same shape through the real
+writer (10 episodes x 120 frames, h264), and runs `robo.train.trainer.fit` — the loop
+`robo train` runs, on the batched loader — for a few steps per policy. Prints the median of
+`--runs` runs; data wait = time the loop blocked on the next batch over the whole step time.
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
+import dataclasses
+import statistics
 import tempfile
 from pathlib import Path
 
 import torch
 
-from robo.policy.config import POLICY_SCHEMAS
-from robo.train.config import TrainConfig
+from robo.config import compose, typed, validate
+from robo.dataset.synthetic import make_dataset
 from robo.train.data import read_meta, windowed_dataset
-from robo.train.synthetic import write_dataset
 from robo.train.trainer import fit
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=40)
-    ap.add_argument("--batch-size", type=int, default=64)
+    ap.add_argument("--experiment", default="pick_place_cpu", help="conf/experiment preset ('' for the defaults)")
+    ap.add_argument("--steps", type=int, default=60)
+    ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--num-workers", type=int, default=0)
-    ap.add_argument("--cameras", nargs="*", default=[])
-    ap.add_argument("--image-size", type=int, default=96)
-    ap.add_argument("--policies", nargs="+", default=["bc", "act", "diffusion", "flow"])
+    ap.add_argument("--policies", nargs="+", default=None, help="default: the preset's pipeline.policies")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    cfg = validate(compose([f"+experiment={args.experiment}"] if args.experiment else []))
+    cams = tuple(cfg.env.cameras)
+    options = dataclasses.replace(typed(cfg.train), steps=args.steps, warmup_steps=1, log_every=max(1, args.steps // 4),
+                                  save_every=10**9, num_workers=args.num_workers, threads=args.threads)
     with tempfile.TemporaryDirectory() as tmp:
-        root = write_dataset(Path(tmp) / "ds", episodes=10, length=120, cameras=tuple(args.cameras),
-                             image_size=args.image_size, state_dim=10, action_dim=7)
+        root = make_dataset(Path(tmp) / "ds", episodes=10, frames=120, cameras=cams, size=cfg.env.image_size, dim=6,
+                            action_dim=6, codec="h264", motion="bimodal")
         fps, features, stats = read_meta(root)
-        print(f"threads={args.threads} batch={args.batch_size} steps={args.steps} workers={args.num_workers} "
-              f"cameras={args.cameras or 'none'}")
+        print(f"experiment={args.experiment or 'default'} cameras={list(cams) or 'none'} batch={options.batch_size} "
+              f"steps={args.steps} runs={args.runs} threads={args.threads} workers={args.num_workers}")
         print(f"{'policy':<10} {'params':>8} {'samples/s':>10} {'step ms':>8} {'data wait':>10}")
-        for name in args.policies:
-            cfg = POLICY_SCHEMAS[name]()
-            dataset = windowed_dataset(root, cfg.delta_timestamps(fps, features))
-            tcfg = TrainConfig(steps=args.steps, batch_size=args.batch_size, warmup_steps=1,
-                               log_every=max(1, args.steps // 4), save_every=10**9, num_workers=args.num_workers,
-                               deterministic=False)
-            out = fit(cfg, tcfg, dataset, features=features, stats=stats, fps=fps, out_dir=Path(tmp) / name,
-                      show_progress=False)
-            # the first logging window includes warm-up (allocator, first batches): figures cover all
-            sps = out["samples_per_s"]
-            print(f"{name:<10} {out['parameters'] / 1e6:>7.2f}M {sps:>10.0f} {1000 * args.batch_size / sps:>8.1f} "
-                  f"{100 * out['data_wait_share']:>9.1f}%")
+        for name in args.policies or list(cfg.pipeline.policies):
+            policy = typed(cfg.policies[name])
+            data = windowed_dataset(root, policy.delta_timestamps(fps, features))
+            runs = [fit(policy, options, data, features=features, stats=stats, fps=fps, out_dir=Path(tmp) / name,
+                        show_progress=False) for _ in range(args.runs)]
+            sps = statistics.median(r["samples_per_s"] for r in runs)
+            wait = statistics.median(r["data_wait_share"] for r in runs)
+            print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {1000 * options.batch_size / sps:>8.1f} "
+                  f"{100 * wait:>9.1f}%", flush=True)
 
 
 if __name__ == "__main__":

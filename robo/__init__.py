@@ -2,7 +2,13 @@
 
 import os
 
-# MuJoCo picks its GL backend when first imported: headless EGL unless the user chose one.
+# The one place robo sets the rendering environment; it must happen before anything imports
+# mujoco, and every robo module is imported after this package. MuJoCo picks its GL backend when
+# first imported: headless EGL unless the user chose one (osmesa finds no libOSMesa here).
 os.environ.setdefault("MUJOCO_GL", "egl")
+# llvmpipe (Mesa's software rasteriser) renders in the calling thread instead of handing each
+# 96x96 frame to worker threads: ~17% less CPU per frame, and the other core stays free for video
+# encoding (recording) or other rollout workers (eval).
+os.environ.setdefault("LP_NUM_THREADS", "0")
 
 __version__ = "0.1.0"

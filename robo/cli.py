@@ -126,8 +126,9 @@ def _write_or_check(target: Path, text: str, check: bool, stale: str) -> None:
             raise RoboError(f"{target} {stale}")
         console.print(f"{target} is up to date")
         return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(text)
+    from robo import atomic
+
+    atomic.write_text(target, text)
     console.print(f"wrote {target}")
 
 

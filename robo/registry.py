@@ -42,6 +42,10 @@ class Registry:
         self._registered[name] = config
         self._loaded.pop(name, None)
 
+    def unregister(self, name: str) -> None:
+        self._registered.pop(name, None)
+        self._loaded.pop(name, None)
+
     def _subpackages(self) -> list[str]:
         spec = importlib.util.find_spec(self.package)
         paths = list(spec.submodule_search_locations or []) if spec else []

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 from robo_testing import copy_project
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture

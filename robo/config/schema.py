@@ -145,3 +145,39 @@ def node_schema(key: str, value: Any = None) -> type | None:
         name = value.get("name") if hasattr(value, "get") else None
         return registry(kind).config(str(name)) if name is not None else None
     return stage_schemas().get(kind)
+
+
+def drift(schema: type, values: Any) -> dict[str, tuple[Any, Any]]:
+    """Fields whose schema default differs from the value conf/ gives them: key -> (default, value).
+    Nested schemas are compared field by field."""
+    import typing
+
+    out: dict[str, tuple[Any, Any]] = {}
+    hints = typing.get_type_hints(schema)
+    defaults = defaults_of(schema)
+    for f in dataclasses.fields(schema):
+        value = values.get(f.name) if hasattr(values, "get") else getattr(values, f.name, None)
+        if dataclasses.is_dataclass(hints.get(f.name)) and value is not None:
+            out.update({f"{f.name}.{k}": v for k, v in drift(hints[f.name], value).items()})
+        elif f.name in defaults and defaults[f.name] != value:
+            out[f.name] = (defaults[f.name], value)
+    return out
+
+
+def all_schemas() -> dict[str, type]:
+    """Every schema of the configuration, nested ones included: dotted origin -> schema."""
+    import typing
+
+    found: dict[str, type] = dict(SPINE)
+    for kind in KINDS:
+        reg = registry(kind)
+        found.update({f"{kind}.{name}": reg.config(name) for name in reg.names()})
+    found.update(stage_schemas())
+    todo = list(found.items())
+    while todo:
+        where, schema = todo.pop()
+        for name, kind in typing.get_type_hints(schema).items():
+            if dataclasses.is_dataclass(kind) and f"{where}.{name}" not in found:
+                found[f"{where}.{name}"] = kind
+                todo.append((f"{where}.{name}", kind))
+    return found

@@ -69,9 +69,9 @@ class _Job:
         code = proc.wait()
         # The exit code goes to a file in the sweep folder (shared storage on a cluster), so the
         # sweeping process can report failed jobs whatever launcher ran them.
-        status = Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json"
-        status.parent.mkdir(parents=True, exist_ok=True)
-        status.write_text(json.dumps({"overrides": overrides, "exit_code": code}))
+        from robo import atomic
+
+        atomic.write_json(Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json", {"overrides": overrides, "exit_code": code})
         return code
 
 
@@ -90,9 +90,9 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
     sweep_id = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
     group = f"sweep-{stage}-{sweep_id}"
     console.print(f"sweep {group}: {len(jobs)} job(s)")
-    import importlib
+    from stages import stages
 
-    outputs = list(importlib.import_module(f"stages.{stage}").stage.outputs) if len(jobs) > 1 else []
+    outputs = list(stages()[stage].outputs) if len(jobs) > 1 else []
     task = _Job(stage, str(root), group, quiet, params, outputs)
     sweep_dir = root / ".robo" / "sweeps" / sweep_id
     hydra_args = [

@@ -80,7 +80,18 @@ def validate(cfg: DictConfig) -> DictConfig:
             raise ConfigError(f"{key}.name: {exc}") from None
     typed = OmegaConf.create(out)
     OmegaConf.set_struct(typed, True)
+    _check_pipeline(typed)
     return typed
+
+
+def _check_pipeline(cfg: DictConfig) -> None:
+    """Every policy the pipeline compares needs its preset under `policies`."""
+    presets = list(cfg.get("policies") or {})
+    for name in cfg.pipeline.policies:
+        if name not in presets:
+            raise ConfigError(f"pipeline.policies names '{name}' but there is no preset policies.{name}: add "
+                              f"`- policy@policies.{name}: <conf/policy option>` to conf/config.yaml's defaults"
+                              f"{suggest(str(name), presets) if presets else ''}")
 
 
 def typed(node: Any) -> Any:

@@ -14,12 +14,14 @@ import hashlib
 import json
 import os
 from pathlib import Path
-from typing import Callable
+from enum import Enum
+from typing import Callable, NamedTuple
 
 import numpy as np
 import torch
 
 from robo.dataset import layout
+from robo.dataset.features import PAD_SUFFIX, is_image
 from robo.dataset.reader import DatasetMeta, load_columns
 from robo.errors import RoboError
 
@@ -125,6 +127,29 @@ class FrameCache:
         return out
 
 
+class Kind(str, Enum):
+    """Where a field's values come from."""
+    FLOAT = "float"  # a numeric feature: its float32 copy
+    IMAGE = "image"  # a camera: its uint8 frame cache, scaled to float32 [0, 1]
+    RAW = "raw"      # any other column (timestamp, frame_index, ...), as stored
+
+
+class Field(NamedTuple):
+    """One output key: windowed (`offsets` in frames) or the current frame only."""
+    key: str
+    kind: Kind
+    data: np.ndarray
+    offsets: np.ndarray | None = None
+    pad_key: str | None = None
+    # Clamped window indices and pad mask per global frame, or None where too large to keep.
+    table: tuple[np.ndarray, np.ndarray] | None = None
+
+
+INDEX_KEYS = ("index", "episode_index", "frame_index", "task_index")
+SCALAR_KEYS = (*INDEX_KEYS, "timestamp")
+TABLE_BYTES = 64 * 2**20  # precompute a window table while it takes at most this much
+
+
 class WindowedDataset(torch.utils.data.Dataset):
     """Items: windowed keys -> (T, ...) float32 tensors (images (T, C, H, W) in [0, 1]),
     `<key>_is_pad` bool (T,), other features at the current frame, "task" str, and the indices."""
@@ -151,35 +176,37 @@ class WindowedDataset(torch.utils.data.Dataset):
         self.delta = delta_indices(delta_timestamps or {}, self.fps, tolerance_s, self.meta.features)
         self.columns = load_columns(self.meta)
         n = self.meta.total_frames
-        starts = np.zeros(n, np.int64)
-        ends = np.zeros(n, np.int64)
+        self._start = np.zeros(n, np.int64)
+        self._end = np.zeros(n, np.int64)
         for e in self.meta.episodes:
             lo, hi = int(e["dataset_from_index"]), int(e["dataset_to_index"])
-            starts[lo:hi], ends[lo:hi] = lo, hi
-        self._start, self._end = starts, ends
+            self._start[lo:hi], self._end[lo:hi] = lo, hi
         # Video keys the items carry (all by default); their frames are cached once.
         self.video_keys = list(self.meta.video_keys if video_keys is None else video_keys)
+        for key in self.delta:
+            if is_image(key) and key not in self.video_keys and key not in self.columns:
+                raise RoboError(f"delta_timestamps: camera {key!r} is not among video_keys {self.video_keys}")
         if in_memory is None:  # auto: small caches in RAM, large ones memory-mapped from disk
             need = sum(self.meta.total_frames * int(np.prod(self.meta.features[k]["shape"])) for k in self.video_keys)
             in_memory = need <= RAM_CACHE_BYTES
         self.in_memory = in_memory
         self.frames = {k: FrameCache.build(self.meta, k, self.columns["timestamp"], cache_dir and Path(cache_dir),
                                            in_memory) for k in self.video_keys}
-        self._float_keys = [k for k in layout.numeric_keys(self.meta.features) if k not in layout.DEFAULT_FEATURES]
+        float_keys = [k for k in layout.numeric_keys(self.meta.features) if k not in layout.DEFAULT_FEATURES]
+        # float32 copies once, so a sample only gathers (no per-sample dtype conversion).
+        f32 = {k: np.ascontiguousarray(self.columns[k], np.float32) for k in float_keys}
         self._tasks = self.meta.tasks
-        # float32 copies once, so an item only slices (no per-item dtype conversion).
-        self._f32 = {k: np.ascontiguousarray(self.columns[k], np.float32) for k in self._float_keys}
-        self._scalars = {k: self.columns[k].tolist() for k in
-                         ("index", "episode_index", "frame_index", "task_index", "timestamp")}
-        self._plan: list = []
-        # Clamped window indices and pad masks per frame, precomputed while small (<= 64 MB).
-        self._tables: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        tables: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._fields: list[Field] = []
         for key, offs in self.delta.items():
-            if n * len(offs) * 9 <= 64 * 2**20:
-                q = np.arange(n)[:, None] + offs[None, :]
-                pad = (q < starts[:, None]) | (q >= ends[:, None])
-                q = np.minimum(np.maximum(q, starts[:, None]), ends[:, None] - 1)
-                self._tables[key] = (q, pad)
+            kind, data = ((Kind.IMAGE, self.frames[key]) if key in self.frames else
+                          (Kind.FLOAT, f32[key]) if key in f32 else (Kind.RAW, self.columns[key]))
+            sig = tuple(offs.tolist())  # keys with the same offsets share a table
+            if sig not in tables and n * len(offs) * 9 <= TABLE_BYTES:
+                tables[sig] = self._clamp(np.arange(n), offs)
+            self._fields.append(Field(key, kind, data, offs, key + PAD_SUFFIX, tables.get(sig)))
+        self._fields += [Field(k, Kind.FLOAT, f32[k]) for k in float_keys if k not in self.delta]
+        self._fields += [Field(k, Kind.IMAGE, self.frames[k]) for k in self.video_keys if k not in self.delta]
 
     def __len__(self) -> int:
         return self.meta.total_frames if self._items is None else len(self._items)
@@ -188,56 +215,57 @@ class WindowedDataset(torch.utils.data.Dataset):
     def cache_bytes(self) -> int:
         return int(sum(a.nbytes for a in self.frames.values()))
 
-    def _images(self, key: str, idx) -> torch.Tensor:
-        x = self.frames[key][idx]
-        out = np.empty(x.shape, np.float32)
-        np.multiply(x, np.float32(1.0 / 255.0), out=out)
-        return torch.from_numpy(out)
-
-    def _window(self, key: str, i: int) -> tuple[np.ndarray, np.ndarray]:
-        table = self._tables.get(key)
-        if table is not None:
-            return table[0][i], table[1][i]
-        q = self.delta[key] + i
-        start, end = self._start[i], self._end[i]
+    def _clamp(self, rows: np.ndarray, offs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Window indices of global `rows`, clamped to their episodes, and the pad mask."""
+        q = rows[:, None] + offs[None, :]
+        start, end = self._start[rows][:, None], self._end[rows][:, None]
         return np.minimum(np.maximum(q, start), end - 1), (q < start) | (q >= end)
 
-    def batch(self, indices) -> dict:
-        """A whole batch in a few vectorised gathers: the same tensors as collating the items
-        (windowed keys (B, T, ...), pads (B, T), ints (B,) int64, timestamp (B,) float32,
-        "task" a list of str). Much faster than per-item access plus torch's collate."""
+    def _gather(self, rows: np.ndarray | slice) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The batch of global `rows`: (tensor arrays with a leading batch axis, scalar columns).
+        A slice stands for one item: on arrays this small, basic indexing is ~10x cheaper
+        than fancy indexing. No returned array is a view of the dataset's own arrays."""
+        view = type(rows) is slice
+        out: dict[str, np.ndarray] = {}
+        for f in self._fields:
+            q = rows
+            if f.offsets is not None:
+                if f.table is not None:
+                    q, pad = f.table[0][rows], f.table[1][rows]
+                    out[f.pad_key] = pad.copy() if view else pad
+                else:
+                    q, out[f.pad_key] = self._clamp(np.arange(rows.start, rows.stop) if view else rows, f.offsets)
+            x = f.data[q]
+            if f.kind is Kind.IMAGE:
+                # numpy, not torch: torch's multi-threaded conversion of small tensors is slow
+                # on a busy machine.
+                out[f.key] = np.multiply(x, np.float32(1.0 / 255.0), out=np.empty(x.shape, np.float32))
+            else:
+                out[f.key] = x.copy() if view and f.offsets is None else np.asarray(x)
+        return out, {k: self.columns[k][rows] for k in SCALAR_KEYS}
+
+    def _rows(self, indices) -> np.ndarray:
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         n = len(self)
         if len(idx) and (idx.min() < -n or idx.max() >= n):
             raise IndexError(f"batch indices out of range 0..{n - 1}")
         idx = np.where(idx < 0, idx + n, idx)
-        if self._items is not None:
-            idx = self._items[idx]
-        start, end = self._start[idx][:, None], self._end[idx][:, None]
-        out: dict = {}
-        for key, offs in self.delta.items():
-            q = idx[:, None] + offs[None, :]
-            out[f"{key}_is_pad"] = torch.from_numpy((q < start) | (q >= end))
-            q = np.minimum(np.maximum(q, start), end - 1)
-            if key in self.frames:
-                out[key] = self._images(key, q)
-            elif key in self._f32:
-                out[key] = torch.from_numpy(self._f32[key][q])
-            else:
-                out[key] = torch.from_numpy(np.asarray(self.columns[key][q]))
-        for key in self._float_keys:
-            if key not in self.delta:
-                out[key] = torch.from_numpy(self._f32[key][idx])
-        for key in self.video_keys:
-            if key not in self.delta:
-                out[key] = self._images(key, idx)
+        return idx if self._items is None else self._items[idx]
+
+    def batch(self, indices) -> dict:
+        """A whole batch in a few vectorised gathers: the same tensors as collating the items
+        (windowed keys (B, T, ...), pads (B, T), ints (B,) int64, timestamp (B,) float32,
+        "task" a list of str). Much faster than per-item access plus torch's collate."""
+        arrays, scalars = self._gather(self._rows(indices))
+        out = {k: torch.from_numpy(v) for k, v in arrays.items()}
         if self.image_transform is not None:
             for key in self.video_keys:
-                out[key] = torch.stack([self.image_transform(x) for x in out[key]])
-        for k in ("index", "episode_index", "frame_index", "task_index"):
-            out[k] = torch.from_numpy(np.ascontiguousarray(self.columns[k][idx], dtype=np.int64))
-        out["timestamp"] = torch.from_numpy(np.ascontiguousarray(self.columns["timestamp"][idx], dtype=np.float32))
-        out["task"] = [self._tasks[t] for t in out["task_index"].tolist()]
+                if len(out[key]):
+                    out[key] = torch.stack([self.image_transform(x) for x in out[key]])
+        for k in INDEX_KEYS:
+            out[k] = torch.from_numpy(scalars[k].astype(np.int64, copy=False))
+        out["timestamp"] = torch.from_numpy(scalars["timestamp"].astype(np.float32, copy=False))
+        out["task"] = [self._tasks[t] for t in scalars["task_index"].tolist()]
         return out
 
     def __getitem__(self, i) -> dict:
@@ -254,44 +282,17 @@ class WindowedDataset(torch.utils.data.Dataset):
             raise IndexError(f"sample {i} out of range 0..{len(self) - 1}")
         if self._items is not None:
             i = int(self._items[i])
-        plan = self._plan or self._make_plan()
-        item: dict = {}
+        arrays, scalars = self._gather(slice(i, i + 1))
         from_numpy = torch.from_numpy
-        for key, pad_key, kind, src, table in plan:
-            if table is not None:
-                q, pad = table[0][i], table[1][i]
-            else:
-                q, pad = self._window(key, i)
-            item[pad_key] = from_numpy(pad.copy())  # never hand out views of the tables
-            if kind == 0:
-                item[key] = from_numpy(src[q])
-            elif kind == 1:
-                item[key] = self._images(key, q)
-            else:
-                item[key] = from_numpy(np.asarray(src[q]))
-        for key, src in self._current_floats:
-            item[key] = from_numpy(src[i].copy())
-        for key in self._current_videos:
-            item[key] = self._images(key, i)
+        item = {k: from_numpy(v[0]) for k, v in arrays.items()}
         if self.image_transform is not None:
             for key in self.video_keys:
                 item[key] = self.image_transform(item[key])
-        for k, v in self._scalars.items():
-            item[k] = v[i]
+        for k, v in scalars.items():
+            item[k] = v.item(0)
         item["task"] = self._tasks[item["task_index"]]
         return item
 
-    def _make_plan(self) -> list:
-        """Per windowed key: (key, pad key, 0 float / 1 image / 2 other, source, index table)."""
-        plan = []
-        for key in self.delta:
-            kind, src = (1, None) if key in self.frames else (0, self._f32[key]) if key in self._f32 \
-                else (2, self.columns[key])
-            plan.append((key, f"{key}_is_pad", kind, src, self._tables.get(key)))
-        self._current_floats = [(k, self._f32[k]) for k in self._float_keys if k not in self.delta]
-        self._current_videos = [k for k in self.video_keys if k not in self.delta]
-        self._plan = plan
-        return plan
 
 def make_loader(ds: WindowedDataset, batch_size: int, shuffle: bool = True, drop_last: bool = False,
                 num_workers: int = 0, generator: torch.Generator | None = None,

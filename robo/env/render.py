@@ -7,18 +7,8 @@ buffer the size of the images, no skybox, textures or reflections, one light.
 
 from __future__ import annotations
 
-import os
-
-# Must be set before mujoco creates its first GL context; EGL works headless (osmesa is not
-# usable here: PyOpenGL finds no libOSMesa).
-os.environ.setdefault("MUJOCO_GL", "egl")
-# llvmpipe (Mesa's software rasteriser) renders in the calling thread instead of handing each
-# 96x96 frame to worker threads: ~17% less CPU per frame, and the other core stays free for
-# video encoding (recording) or other rollout workers (eval).
-os.environ.setdefault("LP_NUM_THREADS", "0")
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 # MJCF <visual> block of the task models. Each item is a measured cost in software rendering
 # (benchmarks/sim_render.py): the shadow map pass and 4x multisampling dominate; then the

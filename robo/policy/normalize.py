@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from robo.dataset.features import is_image
 from robo.errors import RoboError
 
 MODES = ("mean_std", "min_max", "identity")
@@ -24,7 +25,7 @@ EPS = 1e-8
 def feature_type(key: str, feature: Mapping[str, Any]) -> str:
     if key == "action":
         return "ACTION"
-    if feature.get("dtype") in ("video", "image") or key.startswith("observation.images."):
+    if feature.get("dtype") in ("video", "image") or is_image(key):
         return "VISUAL"
     return "STATE"
 

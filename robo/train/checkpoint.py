@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
+from robo import atomic
 from robo.errors import RoboError
 
 FORMAT = "robo.policy-checkpoint/1"
@@ -138,18 +139,13 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
         "dataset": dict(dataset or {}),
         "train": dict(train or {}),
     }
-    (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))
+    (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))  # fsynced by replace_dir
     save_file(_cpu(weights if weights is not None else policy.state_dict()), str(tmp / MODEL))
     save_file(stats_to_tensors(stats, used), str(tmp / STATS))
     if training_state is not None:
         save_file(_cpu(training_state), str(tmp / STATE))
         (tmp / STATE_META).write_text(json.dumps(dict(training_meta or {}), indent=1, default=_json_default))
-    old = directory.with_name(directory.name + ".old")
-    shutil.rmtree(old, ignore_errors=True)
-    if directory.exists():
-        directory.rename(old)
-    tmp.rename(directory)
-    shutil.rmtree(old, ignore_errors=True)
+    atomic.replace_dir(tmp, directory)
     return directory
 
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-import robo.env  # noqa: F401  (sets MUJOCO_GL=egl before mujoco loads)
-
 
 @pytest.fixture
 def quiet():

@@ -185,10 +185,18 @@ def test_gymnasium_env_checker_passes():
     check_env(env, skip_render_check=True)
 
 
-def test_mujoco_gl_defaults_to_egl():
+def test_robo_sets_headless_rendering_before_mujoco_loads():
+    """In a fresh process without MUJOCO_GL, importing a task picks EGL (conftest sets nothing)."""
     import os
+    import subprocess
+    import sys
 
-    assert os.environ.get("MUJOCO_GL") in ("egl", "osmesa")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "LP_NUM_THREADS")}
+    code = ("import robo.env.obstacle.task, os, mujoco; "
+            "print(os.environ['MUJOCO_GL'], os.environ['LP_NUM_THREADS'], mujoco.GLContext.__module__)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    gl, threads, module = out.stdout.split()
+    assert (gl, threads) == ("egl", "0") and "egl" in module
 
 
 def test_render_gives_the_top_view_without_adding_cameras_to_observations():

@@ -13,6 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from robo.dataset.features import is_image
 from robo.errors import RoboError
 from robo.robot import calibration as calib
 from robo.robot.base import Robot
@@ -85,7 +86,7 @@ class SimRobot(Robot):
     def get_observation(self) -> dict[str, np.ndarray]:
         q = self.read_joints()
         obs = {"observation.state": self.env.state_from_joints(q)}
-        obs.update({k: v for k, v in self.last_obs.items() if k.startswith("observation.images.")})
+        obs.update({k: v for k, v in self.last_obs.items() if is_image(k)})
         return obs
 
     def send_action(self, action: np.ndarray) -> np.ndarray:

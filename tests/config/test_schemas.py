@@ -1,0 +1,145 @@
+"""Schemas own types, meanings and checks; conf/ owns every value (no default lives twice)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from robo.config import compose, validate
+from robo.config.schema import KINDS, Schema, all_schemas, defaults_of, drift, node_schema, param, stage_schemas
+from robo.config.validate import check_node
+from robo.errors import ConfigError
+from robo_testing import ROOT, robo
+
+
+def conf_options() -> list[tuple[str, str]]:
+    """(group, option) of every YAML file of every group under conf/ (experiments are global presets)."""
+    out = []
+    for folder in sorted(p for p in (ROOT / "conf").iterdir() if p.is_dir() and p.name != "experiment"):
+        out += [(folder.name, f.stem) for f in sorted(folder.glob("*.yaml"))]
+    return out
+
+
+def test_no_schema_field_carries_a_default():
+    """A default in a dataclass would be a second home for a value conf/ already holds."""
+    with_defaults = {where: sorted(defaults_of(schema)) for where, schema in all_schemas().items()
+                     if defaults_of(schema)}
+    assert not with_defaults, f"schema fields with defaults (put the value in conf/ instead): {with_defaults}"
+    assert len(all_schemas()) >= 20  # every kind's plugins and every stage node were found
+
+
+@pytest.mark.parametrize(("group", "option"), conf_options())
+def test_every_conf_option_gives_every_field_a_value_and_agrees_with_its_schema(group, option):
+    cfg = compose([f"{group}={option}"], root=ROOT)
+    node = cfg[group]
+    schema = node_schema(group, node)
+    assert schema is not None, f"conf/{group}/{option}.yaml: no schema"
+    check_node(group, node, schema)  # unknown keys, wrong types, missing values, the schema's checks
+    assert drift(schema, OmegaConf.to_container(node, resolve=True)) == {}
+
+
+def test_drift_check_finds_a_default_that_differs_from_conf():
+    """The check the test above runs, on the three cases the first version drifted on."""
+
+    @dataclasses.dataclass
+    class Old(Schema):
+        steps: int = 2000
+        episodes: int = 20
+        goal_jitter: list = dataclasses.field(default_factory=lambda: [0.03, 0.01])
+
+    assert drift(Old, {"steps": 1500, "episodes": 100, "goal_jitter": [0.0, 0.0]}) == {
+        "steps": (2000, 1500), "episodes": (20, 100), "goal_jitter": ([0.03, 0.01], [0.0, 0.0])}
+    assert drift(Old, {"steps": 2000, "episodes": 20, "goal_jitter": [0.03, 0.01]}) == {}
+
+
+def test_a_yaml_that_leaves_a_field_out_fails_naming_it(tmp_path):
+    import shutil
+
+    shutil.copytree(ROOT / "conf", tmp_path / "conf")
+    path = tmp_path / "conf" / "train" / "default.yaml"
+    path.write_text("\n".join(line for line in path.read_text().splitlines() if not line.startswith("grad_clip")))
+    with pytest.raises(ConfigError, match=r"train\.grad_clip has no value.*conf/train/"):
+        validate(compose([], root=tmp_path))
+
+
+def test_each_stage_schema_is_its_own_node():
+    assert set(stage_schemas()) == {"annotate", "calibrate", "eval", "record", "report", "stats", "train", "validate"}
+    assert set(KINDS) == {"env", "robot", "teleop", "policy"}
+
+
+@pytest.mark.parametrize("override", ["policy.horizon=10", "policy.n_action_steps=40", "policy.prediction_type=noise",
+                                      "policy=act policy.n_obs_steps=2", "train.betas=[0.9]", "eval.episodes=0"])
+def test_config_time_checks_reject_before_any_work(override, tmp_path):
+    """What used to fail only once the dataset was loaded (e.g. the U-Net's downsampling) fails at compose."""
+    out = robo("train", "--cfg", *override.split(), cwd=ROOT)
+    assert out.returncode == 2, out.stdout
+    line = out.stderr.strip()
+    assert len(line.splitlines()) == 1 and override.split()[-1].split("=")[0] in line, line
+    assert robo("compose", *override.split(), "-o", str(tmp_path / "p.yaml"), cwd=ROOT).returncode == 2
+
+
+def test_train_help_lists_the_policy_and_train_parameters():
+    out = robo("train", "--help", cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert "policy=diffusion" in text and "act_gpu" in text  # the choice and the options
+    for key, kind, value, doc in [("policy.horizon", "int", "16", "actions predicted per chunk"),
+                                  ("policy.vision.crop", "list[int] | null", "null", "random crop"),
+                                  ("train.steps", "int", "1500", "optimiser steps"),
+                                  ("train.lr", "float | null", "null", "the policy's lr")]:
+        line = next(ln for ln in text.splitlines() if ln.strip().startswith(key + " "))
+        assert kind in line and line.rstrip().endswith(f"= {value}"), line
+        following = text.split(line, 1)[1].splitlines()[1]
+        assert doc in following, following
+    assert "record.episodes" not in text  # only the nodes `train` reads
+
+
+def test_pipeline_policies_need_their_presets():
+    with pytest.raises(ConfigError, match=r"pipeline.policies names 'vla'.*policies.vla"):
+        validate(compose(["pipeline.policies=[bc,vla]"], root=ROOT))
+
+
+def test_param_metadata_checks():
+    @dataclasses.dataclass
+    class Probe(Schema):
+        mode: str = param("a mode", choices=("a", "b"))
+        n: int = param("a count", min=1)
+
+    Probe(mode="a", n=1)
+    with pytest.raises(ValueError, match="mode"):
+        Probe(mode="c", n=1)
+    with pytest.raises(ValueError, match="n"):
+        Probe(mode="a", n=0)
+
+
+def test_readme_stage_table_matches_the_stages():
+    """README's stage table names each stage's nodes and outputs as the stage modules declare them."""
+    from stages import stages
+
+    text = (ROOT / "README.md").read_text()
+    table = text.split("## Stages", 1)[1].split("\n\n", 2)[1]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0]] = cells
+    assert set(rows) == set(stages()), sorted(rows)
+    for name, stage in stages().items():
+        _, command, reads, writes = rows[name][:4]
+        assert command == f"`robo {name}`"
+        assert [r.strip("` ") for r in reads.split(",")] == stage.params, name
+        assert [w.split(":")[0].strip("` ").removeprefix("paths.") for w in writes.split(";")] == stage.outputs, name
+
+
+def test_library_entries_are_named_after_their_verb():
+    """Each stage's run() calls a library function named after the verb (eval: evaluate)."""
+    import inspect
+
+    from stages import stages
+
+    for name, stage in stages().items():
+        source = inspect.getsource(stage.fn)
+        verb = {"eval": "evaluate"}.get(name, name)
+        assert f"import {verb}" in source or f" {verb}(" in source, name
