@@ -6,8 +6,11 @@ stages:
   calibrate:
     cmd: robo calibrate --params params.yaml
     deps:
-      - robo/robot
+      - stages/calibrate.py
+      - robo/atomic.py
+      - robo/dataset
       - robo/env
+      - robo/robot
     params:
       - env
       - robot
@@ -19,9 +22,12 @@ stages:
     cmd: robo record --params params.yaml
     deps:
       - ${paths.calibration}
+      - stages/record.py
+      - robo/atomic.py
+      - robo/dataset
       - robo/env
       - robo/robot
-      - robo/dataset
+      - robo/teleop
     params:
       - env
       - robot
@@ -35,7 +41,11 @@ stages:
     deps:
       - ${paths.raw_dataset}
       - ${paths.calibration}
+      - stages/validate.py
+      - robo/atomic.py
       - robo/dataset
+      - robo/env
+      - robo/robot
     params:
       - validate
       - env
@@ -49,6 +59,8 @@ stages:
       - ${paths.raw_dataset}
       # after validate: a failed validation exits non-zero and DVC stops the pipeline there
       - ${paths.validation}
+      - stages/annotate.py
+      - robo/atomic.py
       - robo/dataset
     params:
       - annotate
@@ -59,6 +71,8 @@ stages:
     cmd: robo stats --params params.yaml
     deps:
       - ${paths.annotated_dataset}
+      - stages/stats.py
+      - robo/atomic.py
       - robo/dataset
     params:
       - stats
@@ -76,6 +90,9 @@ stages:
         paths.checkpoint=${paths.checkpoints}/${item}
       deps:
         - ${paths.dataset}
+        - stages/train.py
+        - robo/atomic.py
+        - robo/dataset
         - robo/policy
         - robo/train
       params:
@@ -102,11 +119,19 @@ stages:
       deps:
         - ${paths.checkpoints}/${item}
         - ${paths.dataset}
-        - robo/eval
+        - ${paths.calibration}
+        - stages/eval.py
+        - robo/atomic.py
+        - robo/dataset
         - robo/env
+        - robo/eval
+        - robo/policy
+        - robo/robot
+        - robo/train
       params:
         - eval
         - env
+        - robot
       outs:
         - ${paths.evaluations}/${item}/rollouts
         - ${paths.evaluations}/${item}/overlay.png
@@ -119,7 +144,9 @@ stages:
     cmd: robo report --params params.yaml
     deps:
       - ${paths.evaluations}
-      - robo/eval/report.py
+      - stages/report.py
+      - robo/atomic.py
+      - robo/eval
     params:
       - pipeline
       - report

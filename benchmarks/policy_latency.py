@@ -2,9 +2,10 @@
 
     .venv/bin/python benchmarks/policy_latency.py [--threads 2] [--repeats 50] [--policies diffusion flow act bc]
 
-Prints the median and the 10th/90th percentiles in ms per `predict_action_chunk` call. Configs:
-the CPU defaults, except that diffusion/flow use the U-Net widths of --down-dims (default
-[64, 128, 256]: about 4.5 M parameters, the size the goals are set for; 10 DDIM / Euler steps).
+Prints the median and the 10th/90th percentiles in ms per `predict_action_chunk` call (for
+diffusion/flow: the FastUNet sampler, built by the first call). Configs: conf/policy/<name>.yaml,
+except that diffusion/flow use the U-Net widths of --down-dims (default [64, 128, 256]: about
+4.5 M parameters, the size the goals are set for; 10 DDIM / Euler steps).
 Goals: diffusion and flow <= 30 ms, act <= 10 ms. The machine is shared: compare medians.
 """
 
@@ -18,8 +19,7 @@ import time
 import numpy as np
 import torch
 
-from robo.policy import make_policy
-from robo.policy.config import POLICY_SCHEMAS
+from robo.config import preset
 
 GOALS_MS = {"diffusion": 30.0, "flow": 30.0, "act": 10.0}
 
@@ -36,14 +36,14 @@ def stats_for(feats: dict) -> dict:
 
 def build(name: str, state_dim: int, action_dim: int, down_dims: list[int]):
     feats = features(state_dim, action_dim)
-    cfg = POLICY_SCHEMAS[name](down_dims=down_dims) if name in ("diffusion", "flow") else POLICY_SCHEMAS[name]()
-    return make_policy(cfg, feats, stats_for(feats)).eval()
+    cfg = preset("policy", name, **({"down_dims": down_dims} if name in ("diffusion", "flow") else {}))
+    return cfg.build(feats, stats_for(feats)).eval()
 
 
 def time_chunks(policy, repeats: int, state_dim: int) -> list[float]:
     obs = {"observation.state": torch.randn(1, state_dim)}
     gen = torch.Generator().manual_seed(0)
-    for _ in range(3):  # warm-up: allocator, cached weight layouts
+    for _ in range(3):  # warm-up: allocator, the sampler's weight layouts and buffers
         policy.predict_action_chunk(obs, gen)
     times = []
     for _ in range(repeats):

@@ -77,10 +77,18 @@ def fsync_tree(folder: Path) -> None:
 
 
 def replace_dir(tmp: Path, dst: Path) -> None:
-    """Swap a finished folder into place durably; an older version is removed after the swap."""
+    """Swap a finished folder into place durably; the older version is removed after the swap.
+    Readers see the old folder or the new one: the two are exchanged in one step where Linux
+    can, else renamed one after the other (a crash between leaves `.<name>.old`, see
+    `restore_dir`)."""
     fsync_tree(tmp)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    if dst.exists():
+    if not dst.exists():
+        os.replace(tmp, dst)
+    elif exchange(tmp, dst):
+        fsync_dir(dst.parent)
+        shutil.rmtree(tmp)
+    else:
         old = dst.with_name(f".{dst.name}.old")
         if old.exists():
             shutil.rmtree(old)
@@ -88,6 +96,32 @@ def replace_dir(tmp: Path, dst: Path) -> None:
         os.replace(tmp, dst)
         fsync_dir(dst.parent)
         shutil.rmtree(old)
-    else:
-        os.replace(tmp, dst)
+    fsync_dir(dst.parent)
+
+
+def restore_dir(dst: Path) -> None:
+    """After a crash inside replace_dir's two-rename fallback: put the old folder back."""
+    old = dst.with_name(f".{dst.name}.old")
+    if old.is_dir() and not dst.exists():
+        os.replace(old, dst)
         fsync_dir(dst.parent)
+
+
+def exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one atomic step (Linux renameat2 RENAME_EXCHANGE); False where the
+    system or filesystem cannot, and nothing was changed."""
+    import ctypes
+    import errno
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, f"cannot exchange {a} and {b}: {os.strerror(err)}")

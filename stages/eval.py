@@ -1,7 +1,8 @@
 """robo eval paths.checkpoint=data/checkpoints/diffusion eval.episodes=50
 
-Rolls a checkpoint out in the task's simulator on seeds disjoint from the recording seeds, in
-parallel worker processes: success rate with a 95% Wilson interval, collision rate, return,
+Rolls a checkpoint out in the task's simulator, driving the robot through the same interface as
+record (the calibrated sim servo bus), on seeds disjoint from the recording seeds, in parallel
+worker processes: success rate with a 95% Wilson interval, collision rate, return,
 episode length and policy latency per chunk; MP4 rollouts and, for `obstacle`, a top-view PNG of
 the expert demonstrations and the policy's paths. Writes paths.evaluation/metrics.json.
 """
@@ -12,7 +13,7 @@ from robo.stage import Stage
 stage = Stage(
     name="eval",
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
-    params=["eval", "env"],
+    params=["eval", "env", "robot"],
     outputs=["evaluation"],
     config=EvalConfig,
 )
@@ -23,5 +24,5 @@ def run(cfg) -> dict:
     from robo.config import typed
     from robo.eval.evaluate import evaluate
 
-    return evaluate(cfg.paths.checkpoint, typed(cfg.env), typed(cfg.eval), dataset=cfg.paths.dataset,
-                    out=cfg.paths.evaluation)
+    return evaluate(cfg.paths.checkpoint, typed(cfg.env), typed(cfg.robot), typed(cfg.eval),
+                    dataset=cfg.paths.dataset, calibration_dir=cfg.paths.calibration, out=cfg.paths.evaluation)

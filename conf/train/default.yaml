@@ -19,6 +19,7 @@ threads: null           # every core: DVC runs one stage at a time (ACT 1.45x fa
 resume: false
 stop_after: null
 save_every: 500
+keep_checkpoints: 2
 log_every: 25
 metrics_file: null
 curve_file: null

@@ -4,8 +4,11 @@ stages:
   calibrate:
     cmd: robo calibrate --params pipelines/pick_place/params.yaml
     deps:
-    - robo/robot
+    - stages/calibrate.py
+    - robo/atomic.py
+    - robo/dataset
     - robo/env
+    - robo/robot
     outs:
     - ${paths.calibration}
     params:
@@ -18,9 +21,12 @@ stages:
     cmd: robo record --params pipelines/pick_place/params.yaml
     deps:
     - ${paths.calibration}
+    - stages/record.py
+    - robo/atomic.py
+    - robo/dataset
     - robo/env
     - robo/robot
-    - robo/dataset
+    - robo/teleop
     outs:
     - ${paths.raw_dataset}
     params:
@@ -35,7 +41,11 @@ stages:
     deps:
     - ${paths.raw_dataset}
     - ${paths.calibration}
+    - stages/validate.py
+    - robo/atomic.py
     - robo/dataset
+    - robo/env
+    - robo/robot
     metrics:
     - ${paths.validation}:
         cache: false
@@ -49,6 +59,8 @@ stages:
     deps:
     - ${paths.raw_dataset}
     - ${paths.validation}
+    - stages/annotate.py
+    - robo/atomic.py
     - robo/dataset
     outs:
     - ${paths.annotated_dataset}
@@ -60,6 +72,8 @@ stages:
     cmd: robo stats --params pipelines/pick_place/params.yaml
     deps:
     - ${paths.annotated_dataset}
+    - stages/stats.py
+    - robo/atomic.py
     - robo/dataset
     outs:
     - ${paths.dataset}
@@ -72,6 +86,9 @@ stages:
       cmd: robo train --params pipelines/pick_place/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
       deps:
       - ${paths.dataset}
+      - stages/train.py
+      - robo/atomic.py
+      - robo/dataset
       - robo/policy
       - robo/train
       metrics:
@@ -97,8 +114,15 @@ stages:
       deps:
       - ${paths.checkpoints}/${item}
       - ${paths.dataset}
-      - robo/eval
+      - ${paths.calibration}
+      - stages/eval.py
+      - robo/atomic.py
+      - robo/dataset
       - robo/env
+      - robo/eval
+      - robo/policy
+      - robo/robot
+      - robo/train
       metrics:
       - ${paths.evaluations}/${item}/metrics.json:
           cache: false
@@ -109,13 +133,16 @@ stages:
       - pipelines/pick_place/params.yaml:
         - eval
         - env
+        - robot
       wdir: ../..
     foreach: ${pipeline.policies}
   report:
     cmd: robo report --params pipelines/pick_place/params.yaml
     deps:
     - ${paths.evaluations}
-    - robo/eval/report.py
+    - stages/report.py
+    - robo/atomic.py
+    - robo/eval
     metrics:
     - ${paths.report}/metrics.json:
         cache: false

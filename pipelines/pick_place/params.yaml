@@ -117,6 +117,7 @@ validate:
   stats_rtol: 0.0001
   calibration: data/pick_place/calibration/sim_arm_0.json
   calibration_margin: 0.0
+  clear_quarantine: false
 annotate:
   source: recorded
   file: null
@@ -147,6 +148,7 @@ train:
   resume: false
   stop_after: null
   save_every: 500
+  keep_checkpoints: 2
   log_every: 25
   metrics_file: null
   curve_file: null

@@ -79,18 +79,36 @@ def _task(v, path, where) -> str:
     return v.strip()
 
 
+def template_fields(template: str) -> list[str]:
+    """The field names of a task template; ValueError for anything but plain `{name}` fields
+    (no attribute or index access, conversions or format specs: a template never reaches into
+    objects)."""
+    try:
+        parsed = list(string.Formatter().parse(template))
+    except ValueError as exc:
+        raise ValueError(f"{template!r} is not a format string ({exc})") from None
+    names = []
+    for _, name, spec, conversion in parsed:
+        if name is None:
+            continue
+        if not name.isidentifier() or spec or conversion:
+            raise ValueError(f"{template!r}: use plain fields like {{side}}, not {{{name}"
+                             f"{'!' + conversion if conversion else ''}{':' + spec if spec else ''}}}")
+        names.append(name)
+    return names
+
+
 def render_template(template: str, metadata: dict, ep: int, recorded: str) -> str:
     fields = {"episode_index": ep, "task": recorded, **metadata}
-    names = [f for _, f, _, _ in string.Formatter().parse(template) if f]
-    for name in names:
-        base = name.split(".")[0].split("[")[0]
-        if base not in fields:
-            raise RoboError(f"annotate.template: episode {ep} has no metadata key {base!r} "
-                            f"(it has {sorted(fields)}); fix the template or re-record")
     try:
-        return template.format_map(fields).strip()
-    except (KeyError, IndexError, AttributeError, ValueError) as e:
-        raise RoboError(f"annotate.template {template!r}: cannot render for episode {ep} ({e})") from None
+        names = template_fields(template)
+    except ValueError as exc:
+        raise RoboError(f"annotate.template {exc}") from None
+    for name in names:
+        if name not in fields:
+            raise RoboError(f"annotate.template: episode {ep} has no metadata key {name!r} "
+                            f"(it has {sorted(fields)}); fix the template or re-record")
+    return template.format_map({n: fields[n] for n in names}).strip()
 
 
 def plan(meta: DatasetMeta, source: str, file=None, template: str | None = None) -> dict[int, str | None]:

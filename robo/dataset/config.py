@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-from robo.config.schema import Schema, param
+from robo.config.schema import Invalid, Schema, param
 
 
 @dataclass
@@ -30,6 +30,8 @@ class ValidateConfig(Schema):
     calibration: Optional[str] = param("calibration JSON for the joint-limit check (from robo calibrate); "
                                        "null: skip")
     calibration_margin: float = param("widen each calibrated range by this fraction of it", min=0.0)
+    clear_quarantine: bool = param("after reporting it, delete the dataset's quarantine/ (files a repair set "
+                                   "aside); the one write validate ever makes")
 
 
 @dataclass
@@ -40,6 +42,16 @@ class AnnotateConfig(Schema):
                                 "unlisted episodes keep their task")
     template: Optional[str] = param("source=template: format string over episode metadata, "
                                     "e.g. 'go {side} around the obstacle'")
+
+
+    def check(self) -> None:
+        if self.template is not None:
+            from robo.dataset.annotate import template_fields
+
+            try:
+                template_fields(self.template)
+            except ValueError as exc:
+                raise Invalid("template", str(exc)) from None
 
 
 @dataclass

@@ -21,9 +21,13 @@ STATS = "meta/stats.json"
 TASKS = "meta/tasks.parquet"
 EPISODES_DIR = "meta/episodes"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
+EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+EPISODES_PER_FILE = 1000  # rows per meta/episodes file: an append rewrites at most this many
 # Hidden files robo keeps next to the LeRobot ones; LeRobot globs `*/*.parquet`, so never sees them.
 JOURNAL = "meta/.robo_commit.json"
 STAGING = ".staging"
+# What a repair sets aside instead of deleting (no LeRobot glob matches it).
+QUARANTINE = "quarantine"
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 CHUNKS_SIZE = 1000
@@ -43,6 +47,10 @@ DEFAULT_FEATURES: dict[str, dict[str, Any]] = {
 
 def data_path(chunk: int, file: int) -> str:
     return DATA_PATH.format(chunk_index=chunk, file_index=file)
+
+
+def episodes_path(chunk: int, file: int) -> str:
+    return EPISODES_PATH.format(chunk_index=chunk, file_index=file)
 
 
 def video_path(key: str, chunk: int, file: int) -> str:

@@ -4,8 +4,8 @@ Each video file is decoded once into a uint8 frame cache aligned with the global
 an in-RAM array when small (<= RAM_CACHE_BYTES), else a memory-mapped .npy under the cache
 dir ($ROBO_CACHE_DIR, default ~/.cache/robo/frames; keyed by the video files' path, size and
 mtime and the episodes' timestamps; least recently used files pruned beyond
-$ROBO_CACHE_MAX_GB). Parquet columns are contiguous numpy arrays. A sample is then a few numpy
-fancy-indexing operations, no decoding.
+$ROBO_CACHE_MAX_GB). Parquet columns are contiguous numpy arrays. A sample or a batch is then a
+few numpy gathers (one code path, `WindowedDataset._gather`), no decoding.
 """
 
 from __future__ import annotations
@@ -13,15 +13,16 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from pathlib import Path
+from collections.abc import Callable
 from enum import Enum
-from typing import Callable, NamedTuple
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
 
 from robo.dataset import layout
-from robo.dataset.features import PAD_SUFFIX, is_image
+from robo.dataset.features import PAD_SUFFIX
 from robo.dataset.reader import DatasetMeta, load_columns
 from robo.errors import RoboError
 
@@ -146,7 +147,6 @@ class Field(NamedTuple):
 
 
 INDEX_KEYS = ("index", "episode_index", "frame_index", "task_index")
-SCALAR_KEYS = (*INDEX_KEYS, "timestamp")
 TABLE_BYTES = 64 * 2**20  # precompute a window table while it takes at most this much
 
 
@@ -184,8 +184,9 @@ class WindowedDataset(torch.utils.data.Dataset):
         # Video keys the items carry (all by default); their frames are cached once.
         self.video_keys = list(self.meta.video_keys if video_keys is None else video_keys)
         for key in self.delta:
-            if is_image(key) and key not in self.video_keys and key not in self.columns:
-                raise RoboError(f"delta_timestamps: camera {key!r} is not among video_keys {self.video_keys}")
+            if key not in self.video_keys and key not in self.columns:
+                raise RoboError(f"delta_timestamps: {key!r} is neither a data column nor among "
+                                f"video_keys {self.video_keys}")
         if in_memory is None:  # auto: small caches in RAM, large ones memory-mapped from disk
             need = sum(self.meta.total_frames * int(np.prod(self.meta.features[k]["shape"])) for k in self.video_keys)
             in_memory = need <= RAM_CACHE_BYTES
@@ -196,6 +197,8 @@ class WindowedDataset(torch.utils.data.Dataset):
         # float32 copies once, so a sample only gathers (no per-sample dtype conversion).
         f32 = {k: np.ascontiguousarray(self.columns[k], np.float32) for k in float_keys}
         self._tasks = self.meta.tasks
+        # One (n, 4) table: a sample's four ints come out in one indexing and one tolist.
+        self._ids = np.stack([self.columns[k] for k in INDEX_KEYS], 1).astype(np.int64)
         tables: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._fields: list[Field] = []
         for key, offs in self.delta.items():
@@ -215,34 +218,40 @@ class WindowedDataset(torch.utils.data.Dataset):
     def cache_bytes(self) -> int:
         return int(sum(a.nbytes for a in self.frames.values()))
 
-    def _clamp(self, rows: np.ndarray, offs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Window indices of global `rows`, clamped to their episodes, and the pad mask."""
-        q = rows[:, None] + offs[None, :]
-        start, end = self._start[rows][:, None], self._end[rows][:, None]
+    def _clamp(self, rows, offs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Window indices of global `rows` (an int or an array), clamped to their episodes, and
+        the pad mask."""
+        q = np.asarray(rows)[..., None] + offs
+        start, end = self._start[rows][..., None], self._end[rows][..., None]
         return np.minimum(np.maximum(q, start), end - 1), (q < start) | (q >= end)
 
-    def _gather(self, rows: np.ndarray | slice) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-        """The batch of global `rows`: (tensor arrays with a leading batch axis, scalar columns).
-        A slice stands for one item: on arrays this small, basic indexing is ~10x cheaper
-        than fancy indexing. No returned array is a view of the dataset's own arrays."""
-        view = type(rows) is slice
+    def _gather(self, rows: int | np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+        """The samples at global `rows`: (arrays by output key, the INDEX_KEYS (..., 4) int64,
+        the timestamps). An array of rows gives a leading batch axis, an int one sample
+        without it. The arrays by key are never views of the dataset's own arrays."""
+        one = type(rows) is int  # basic indexing: the cheapest for one sample, but it gives views
         out: dict[str, np.ndarray] = {}
         for f in self._fields:
-            q = rows
-            if f.offsets is not None:
-                if f.table is not None:
-                    q, pad = f.table[0][rows], f.table[1][rows]
-                    out[f.pad_key] = pad.copy() if view else pad
+            if f.offsets is None:
+                x = f.data[rows]
+                if one and f.kind is not Kind.IMAGE:
+                    x = x.copy()
+            else:
+                if f.table is None:
+                    q, pad = self._clamp(rows, f.offsets)
                 else:
-                    q, out[f.pad_key] = self._clamp(np.arange(rows.start, rows.stop) if view else rows, f.offsets)
-            x = f.data[q]
+                    q, pad = f.table[0][rows], f.table[1][rows]
+                    if one:
+                        pad = pad.copy()
+                out[f.pad_key] = pad
+                # take: several times cheaper than fancy indexing on small windows
+                x = f.data.take(q, 0)
             if f.kind is Kind.IMAGE:
                 # numpy, not torch: torch's multi-threaded conversion of small tensors is slow
                 # on a busy machine.
-                out[f.key] = np.multiply(x, np.float32(1.0 / 255.0), out=np.empty(x.shape, np.float32))
-            else:
-                out[f.key] = x.copy() if view and f.offsets is None else np.asarray(x)
-        return out, {k: self.columns[k][rows] for k in SCALAR_KEYS}
+                x = np.multiply(x, np.float32(1.0 / 255.0), out=np.empty(x.shape, np.float32))
+            out[f.key] = x
+        return out, self._ids[rows], self.columns["timestamp"][rows]
 
     def _rows(self, indices) -> np.ndarray:
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
@@ -256,16 +265,15 @@ class WindowedDataset(torch.utils.data.Dataset):
         """A whole batch in a few vectorised gathers: the same tensors as collating the items
         (windowed keys (B, T, ...), pads (B, T), ints (B,) int64, timestamp (B,) float32,
         "task" a list of str). Much faster than per-item access plus torch's collate."""
-        arrays, scalars = self._gather(self._rows(indices))
+        arrays, ids, ts = self._gather(self._rows(indices))
         out = {k: torch.from_numpy(v) for k, v in arrays.items()}
         if self.image_transform is not None:
             for key in self.video_keys:
                 if len(out[key]):
                     out[key] = torch.stack([self.image_transform(x) for x in out[key]])
-        for k in INDEX_KEYS:
-            out[k] = torch.from_numpy(scalars[k].astype(np.int64, copy=False))
-        out["timestamp"] = torch.from_numpy(scalars["timestamp"].astype(np.float32, copy=False))
-        out["task"] = [self._tasks[t] for t in scalars["task_index"].tolist()]
+        out.update(zip(INDEX_KEYS, map(torch.from_numpy, ids.T.copy())))
+        out["timestamp"] = torch.from_numpy(ts.astype(np.float32, copy=False))
+        out["task"] = [self._tasks[t] for t in out["task_index"].tolist()]
         return out
 
     def __getitem__(self, i) -> dict:
@@ -276,20 +284,21 @@ class WindowedDataset(torch.utils.data.Dataset):
             if not isinstance(i, (int, np.integer)) and not (torch.is_tensor(i) and i.ndim == 0):
                 return self.batch(i)
             i = int(i)
+        n = len(self)
         if i < 0:
-            i += len(self)
-        if not 0 <= i < len(self):
-            raise IndexError(f"sample {i} out of range 0..{len(self) - 1}")
+            i += n
+        if not 0 <= i < n:
+            raise IndexError(f"sample {i} out of range 0..{n - 1}")
         if self._items is not None:
             i = int(self._items[i])
-        arrays, scalars = self._gather(slice(i, i + 1))
+        arrays, ids, ts = self._gather(i)
         from_numpy = torch.from_numpy
-        item = {k: from_numpy(v[0]) for k, v in arrays.items()}
+        item = {k: from_numpy(v) for k, v in arrays.items()}
         if self.image_transform is not None:
             for key in self.video_keys:
                 item[key] = self.image_transform(item[key])
-        for k, v in scalars.items():
-            item[k] = v.item(0)
+        item.update(zip(INDEX_KEYS, ids.tolist()))
+        item["timestamp"] = ts.item()
         item["task"] = self._tasks[item["task_index"]]
         return item
 

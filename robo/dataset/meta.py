@@ -70,16 +70,43 @@ def read_episodes(root: Path) -> list[dict]:
     return rows
 
 
-def write_episodes(root: Path, rows: list[dict]) -> None:
-    """All episodes into meta/episodes/chunk-000/file-000.parquet (small; rewritten per save)."""
-    cols: dict[str, list] = {}
+def write_episodes(root: Path, rows: list[dict], changed_from: int = 0) -> list[dict]:
+    """Write the episode rows into their meta/episodes files; returns the rows with their file set.
+
+    A row keeps the file it came from (`meta/episodes/chunk_index`/`file_index`, as LeRobot
+    spreads long datasets over several); a new row goes to the last file, or to the next one once
+    the last holds EPISODES_PER_FILE rows. Only files holding rows from episode `changed_from`
+    on are rewritten, so appending an episode rewrites one small file, whatever the dataset's size.
+    """
+    out: list[dict] = []
+    last = (0, 0)
+    count: dict[tuple[int, int], int] = {}
     for r in rows:
-        for k in r:
-            cols.setdefault(k, [])
-    for k in cols:
-        cols[k] = [r.get(k) for r in rows]
-    table = pa.table(cols)
-    layout.write_parquet_atomic(root / layout.EPISODES_FILE, table)
+        loc = _episodes_file(r)
+        if loc is None:
+            loc = last if count.get(last, 0) < layout.EPISODES_PER_FILE else layout.next_file(*last)
+        r = {**r, "meta/episodes/chunk_index": loc[0], "meta/episodes/file_index": loc[1]}
+        count[loc] = count.get(loc, 0) + 1
+        last = max(last, loc)
+        out.append(r)
+    groups: dict[tuple[int, int], list[dict]] = {}
+    for r in out:
+        groups.setdefault(_episodes_file(r), []).append(r)
+    for loc, group in sorted(groups.items()):
+        if max(r["episode_index"] for r in group) < changed_from:
+            continue
+        cols: dict[str, list] = {}
+        for r in group:
+            for k in r:
+                cols.setdefault(k, [])
+        table = pa.table({k: [r.get(k) for r in group] for k in cols})
+        layout.write_parquet_atomic(root / layout.episodes_path(*loc), table)
+    return out
+
+
+def _episodes_file(row: dict) -> tuple[int, int] | None:
+    chunk, file = row.get("meta/episodes/chunk_index"), row.get("meta/episodes/file_index")
+    return None if chunk is None or file is None else (int(chunk), int(file))
 
 
 def episode_stats(row: dict) -> dict[str, dict[str, np.ndarray]]:

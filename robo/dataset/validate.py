@@ -20,7 +20,7 @@ from robo.env.config import TaskConfig
 from robo.errors import RoboError
 
 CHECKS = ("info", "tasks", "episodes", "data", "timestamps", "finite", "task_index", "videos",
-          "stats", "calibration", "commit")
+          "stats", "calibration", "commit", "quarantine")
 
 
 class Report:
@@ -93,7 +93,13 @@ def validate_dataset(root, check_videos: bool = True, calibration: dict | None =
         rep.warn("commit", f"{layout.JOURNAL}: a save was interrupted; the committed episodes are checked. "
                  "DatasetWriter.open (record.resume=true) drops the partial episode's bytes")
     if (root / layout.STAGING).exists():
-        rep.warn("commit", f"{layout.STAGING}/: frames of an unsaved episode (ignored; removed on resume)")
+        rep.warn("commit", f"{layout.STAGING}/: frames of an unsaved episode (ignored; set aside on resume)")
+    aside = sorted((root / layout.QUARANTINE).glob("*/repair.json")) if (root / layout.QUARANTINE).is_dir() else []
+    if aside:
+        files = sum(1 for p in (root / layout.QUARANTINE).rglob("*") if p.is_file() and p.name != "repair.json")
+        rep.warn("quarantine", f"{layout.QUARANTINE}/: {files} file(s) set aside by {len(aside)} repair(s) of "
+                 f"interrupted saves ({', '.join(p.parent.name for p in aside)}; see repair.json); readers ignore "
+                 "them; delete them with validate.clear_quarantine=true")
 
     try:
         tasks = mt.read_tasks(root)
@@ -420,8 +426,14 @@ def validate(options: ValidateConfig, env: TaskConfig | None = None) -> dict:
     limits = None
     if options.calibration:
         limits = load_calibration(options.calibration, _motor_specs(env), options.calibration_margin)
-    return validate_dataset(options.dataset, check_videos=options.check_videos, calibration=limits,
-                            tolerance_s=options.tolerance_s, stats_rtol=options.stats_rtol)
+    report = validate_dataset(options.dataset, check_videos=options.check_videos, calibration=limits,
+                              tolerance_s=options.tolerance_s, stats_rtol=options.stats_rtol)
+    if options.clear_quarantine and (Path(options.dataset) / layout.QUARANTINE).exists():
+        import shutil
+
+        shutil.rmtree(Path(options.dataset) / layout.QUARANTINE)
+        report["quarantine_cleared"] = True
+    return report
 
 
 def _motor_specs(env: TaskConfig | None) -> dict | None:

@@ -14,6 +14,7 @@ forward to its committed episodes (truncating data/video files, deleting unrefer
 from __future__ import annotations
 
 import json
+import os
 import queue
 import shutil
 import threading
@@ -108,6 +109,7 @@ class DatasetWriter:
         self._encoder = _Encoder(self, queue_frames)
         self._encoder.start()
         self._closed = False
+        self._failed: str | None = None
         # Only MP4s robo encoded with these settings are extended: episodes of a file another
         # tool wrote (other encoder parameters in its header) go to a new file.
         self._own_video = {k: bool(info.get("robo")) for k in self.video_keys}
@@ -246,6 +248,9 @@ class DatasetWriter:
     def _check_alive(self) -> None:
         if self._closed:
             raise RoboError("DatasetWriter is closed")
+        if self._failed:
+            raise RoboError(f"{self.root}: this writer cannot be used after {self._failed}; reopen the dataset "
+                            "(record.resume=true) to repair it")
         err = self._encoder.error
         if err is not None:
             raise RoboError(f"video encoding failed: {err}") from err
@@ -288,6 +293,21 @@ class DatasetWriter:
             ep_stats[key] = st.image_stats(encoded["_hist"][key], n)
 
         row: dict = {"episode_index": ep, "tasks": ep_tasks, "length": n}
+        try:
+            rows = self._commit(ep, row, encoded, columns, tasks, new_tasks, start, meta_json, ep_stats)
+        except BaseException as exc:
+            # The in-memory file state may be ahead of the disk now: refuse further use. The
+            # committed episodes are intact; DatasetWriter.open repairs the rest.
+            self._failed = f"saving episode {ep} failed ({type(exc).__name__}: {exc})"
+            raise RoboError(f"{self.root}: {self._failed}; the episodes saved before are intact: reopen the "
+                            "dataset (record.resume=true) to repair it and go on") from exc
+        self.episodes, self.tasks, self.total_frames = rows, tasks, start + n
+        self._reset_buffer()
+        return ep
+
+    def _commit(self, ep, row, encoded, columns, tasks, new_tasks, start, meta_json, ep_stats) -> list[dict]:
+        """The durable part of save_episode; returns the committed episode rows."""
+        n = len(self._timestamps)
         layout.write_json_atomic(self.root / layout.JOURNAL, {"episode_index": ep, "time": time.time()})
         self._fault("journal", ep)
         for key in self.video_keys:
@@ -297,22 +317,17 @@ class DatasetWriter:
         self._fault("data", ep)
         if new_tasks:
             mt.write_tasks(self.root, tasks)
-        row.update({"dataset_from_index": start, "dataset_to_index": start + n,
-                    "meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
-                    layout.METADATA_COLUMN: meta_json})
+        row.update({"dataset_from_index": start, "dataset_to_index": start + n, layout.METADATA_COLUMN: meta_json})
         row.update(st.flatten_episode_stats(ep_stats))
-        rows = self.episodes + [row]
-        mt.write_episodes(self.root, rows)  # the commit point
+        rows = mt.write_episodes(self.root, self.episodes + [row], changed_from=ep)  # the commit point
         self._fault("episodes", ep)
-        self.episodes, self.tasks, self.total_frames = rows, tasks, start + n
         mt.write_stats(self.root, mt.aggregate_stats(rows))
         self.info = mt.refresh_info(self.info, rows, len(tasks))
         # From now on the last video files are robo's own (see _own_video).
         self.info.setdefault("robo", {"video_codec": self.codec, "crf": self.crf, "gop": self.gop})
         layout.write_json_atomic(self.root / layout.INFO, self.info)
         (self.root / layout.JOURNAL).unlink(missing_ok=True)
-        self._reset_buffer()
-        return ep
+        return rows
 
     def _commit_video(self, key: str, staged: Path, n: int) -> dict:
         loc, frames = self.video_file[key], self.video_frames[key]
@@ -363,7 +378,7 @@ class DatasetWriter:
         """Drop an unsaved episode, stop the encoder, remove staging files."""
         if self._closed:
             return
-        if self._timestamps:
+        if self._timestamps and not self._failed:
             self.discard_episode()
         self._encoder.q.put(("stop", None))
         self._encoder.join()
@@ -378,17 +393,27 @@ class DatasetWriter:
 
 
 def recover(root: Path) -> dict:
-    """Bring a dataset back to its committed episodes after a crash; returns what was fixed."""
+    """Bring a dataset back to its committed episodes after a crash; returns what was done.
+
+    Nothing is deleted: temporary and staging files, files no episode references, and the
+    original of every file cut back to its committed prefix move to `quarantine/<time>/` inside
+    the dataset (LeRobot's globs and robo's readers never look there; `robo validate` reports it,
+    `validate.clear_quarantine=true` empties it), with `repair.json` saying what was done.
+    """
     root = Path(root)
-    fixed: dict[str, list] = {"truncated": [], "deleted": []}
+    fixed: dict[str, list] = {"truncated": [], "quarantined": []}
     info = layout.read_json(root / layout.INFO)
     rows = mt.read_episodes(root)
     tasks = mt.read_tasks(root)
-    shutil.rmtree(root / layout.STAGING, ignore_errors=True)
-    for tmp in list(root.rglob(".*.tmp")):
-        tmp.unlink()
-        fixed["deleted"].append(str(tmp.relative_to(root)))
-    # Data files: keep only rows of committed episodes; delete unreferenced files.
+    aside = Quarantine(root)
+    if (root / layout.STAGING).exists():
+        for path in sorted((root / layout.STAGING).rglob("*")):
+            if path.is_file():
+                aside.move(path, fixed)
+        shutil.rmtree(root / layout.STAGING, ignore_errors=True)
+    for tmp in sorted(p for p in root.rglob(".*.tmp") if layout.QUARANTINE not in p.relative_to(root).parts):
+        aside.move(tmp, fixed)
+    # Data files: keep only rows of committed episodes; unreferenced files move aside.
     keep_rows: dict[str, int] = {}
     for r in rows:
         p = layout.data_path(r["data/chunk_index"], r["data/file_index"])
@@ -396,10 +421,11 @@ def recover(root: Path) -> dict:
     for path in sorted((root / "data").glob("*/*.parquet")):
         rel = str(path.relative_to(root))
         if rel not in keep_rows:
-            path.unlink()
-            fixed["deleted"].append(rel)
+            aside.move(path, fixed)
         elif pq.read_metadata(path).num_rows > keep_rows[rel]:
-            layout.write_parquet_atomic(path, pq.read_table(path).slice(0, keep_rows[rel]))
+            table = pq.read_table(path)
+            aside.copy(path, fixed)
+            layout.write_parquet_atomic(path, table.slice(0, keep_rows[rel]))
             fixed["truncated"].append(rel)
     # Video files: same, by frame count (remux the committed prefix).
     for key in layout.video_keys(info["features"]):
@@ -410,9 +436,9 @@ def recover(root: Path) -> dict:
         for path in sorted((root / "videos" / key).glob("*/*.mp4")):
             rel = str(path.relative_to(root))
             if rel not in keep:
-                path.unlink()
-                fixed["deleted"].append(rel)
+                aside.move(path, fixed)
             elif vid.probe(path)["frames"] > keep[rel]:
+                aside.copy(path, fixed)
                 tmp = atomic.tmp_path(path)
                 vid.concat_videos([(path, keep[rel])], tmp, int(info["fps"]))
                 atomic.commit(tmp, path)
@@ -430,4 +456,36 @@ def recover(root: Path) -> dict:
     if new_info != info:
         layout.write_json_atomic(root / layout.INFO, new_info)
     (root / layout.JOURNAL).unlink(missing_ok=True)
+    aside.close(fixed)
     return fixed
+
+
+class Quarantine:
+    """A folder `quarantine/<time>/` of the dataset that receives what a repair sets aside."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.folder = root / layout.QUARANTINE / time.strftime("%Y%m%d-%H%M%S")
+
+    def _target(self, path: Path) -> Path:
+        target = self.folder / path.relative_to(self.root)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        return target
+
+    def move(self, path: Path, fixed: dict) -> None:
+        os.replace(path, self._target(path))
+        fixed["quarantined"].append(str(path.relative_to(self.root)))
+
+    def copy(self, path: Path, fixed: dict) -> None:
+        shutil.copy2(path, self._target(path))
+        fixed["quarantined"].append(str(path.relative_to(self.root)))
+
+    def close(self, fixed: dict) -> None:
+        if not self.folder.exists():
+            return
+        atomic.write_json(self.folder / "repair.json", {"time": time.time(), **fixed})
+        atomic.fsync_tree(self.folder)
+        from robo.console import console
+
+        console.print(f"[yellow]{self.root}: repaired an interrupted save; {len(fixed['quarantined'])} file(s) "
+                      f"set aside in {self.folder.relative_to(self.root)}/ (see repair.json)[/]")

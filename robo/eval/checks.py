@@ -10,8 +10,9 @@ from robo.errors import RoboError
 
 def check_checkpoint(directory: Path) -> dict[str, Any]:
     """The checkpoint's config; RoboError naming the missing file (config, stats or weights)."""
-    from robo.train.checkpoint import MODEL, read_config, read_stats
+    from robo.train.checkpoint import MODEL, latest, read_config, read_stats
 
+    directory = latest(directory)
     if not directory.is_dir():
         raise RoboError(f"checkpoint folder {directory} not found: run `robo train` first")
     config = read_config(directory)

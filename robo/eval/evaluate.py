@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import shutil
 import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -16,6 +18,7 @@ from robo.errors import RoboError
 from robo.env.config import TaskConfig
 from robo.eval.config import EvalConfig
 from robo.eval.metrics import summarize
+from robo.robot.config import RobotConfig
 
 
 def recording_seeds(dataset: Path) -> set[int]:
@@ -52,10 +55,11 @@ def demo_paths(dataset: Path, limit: int) -> list[np.ndarray]:
     return out
 
 
-def evaluate(checkpoint: str | Path, env: TaskConfig, options: EvalConfig, *, dataset: str | Path,
-             out: str | Path) -> dict[str, Any]:
-    """`robo eval`: roll the policy of `checkpoint` out in task `env`; metrics, episodes and
-    rollouts go to `out`. `dataset` is the training data: its recording seeds must not recur."""
+def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: EvalConfig, *,
+             dataset: str | Path, calibration_dir: str | Path, out: str | Path) -> dict[str, Any]:
+    """`robo eval`: roll the policy of `checkpoint` out in task `env`, driving `robot` (calibrated
+    under `calibration_dir`) as record does; metrics, episodes and rollouts go to `out`.
+    `dataset` is the training data: its recording seeds must not recur."""
     ecfg = options
     ckpt, out, dataset = Path(checkpoint), Path(out), Path(dataset)
     seeds = [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
@@ -69,21 +73,41 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, options: EvalConfig, *, da
     from robo.env import make_env
 
     config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
+    from robo.robot import make_robot
+
     probe = make_env(env)
     check_task(config, probe, ckpt)
+    arm = make_robot(robot, probe, str(calibration_dir))
+    arm.connect()
+    arm.require_calibration()  # before any worker starts
+    arm.disconnect()
     probe.close()
-    out.mkdir(parents=True, exist_ok=True)
+    # Everything goes to a sibling folder swapped in on success: a failed eval leaves the
+    # previous evaluation whole (metrics next to their own rollouts), never a mix.
+    final, out = out, out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    try:
+        metrics = _run(ckpt, config, env, ecfg, seeds, dataset, out,
+                       {"robot": dataclasses.asdict(robot), "calibration": str(calibration_dir)})
+        atomic.replace_dir(out, final)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    tracking.log_artifacts(final, "eval")
+    return {k: v for k, v in metrics.items() if k != "policy"}
+
+
+def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: list[int], dataset: Path,
+         out: Path, robot: dict[str, Any]) -> dict[str, Any]:
+    """The rollouts in worker processes, then metrics, episodes and the overlay into `out`."""
     videos = out / "rollouts"
-    if videos.is_dir():
-        for stale in videos.glob("*.mp4"):
-            stale.unlink()
     workers = min(int(ecfg.workers), len(seeds))
     jobs: list[list[tuple[int, str | None]]] = [[] for _ in range(workers)]
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
         jobs[i % workers].append((seed, video))
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
-            "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble}
+            "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
 
@@ -105,5 +129,4 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, options: EvalConfig, *, da
         rate = metrics["success_rate"]
         title = f"{ckpt.name}: success {rate:.0%}, collisions {metrics.get('collision_rate', 0):.0%}"
         overlay_png(out / "overlay.png", env, demo_paths(dataset, int(ecfg.overlay_demos)), results, title)
-    tracking.log_artifacts(out, "eval")
-    return {k: v for k, v in metrics.items() if k != "policy"}
+    return metrics

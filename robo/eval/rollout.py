@@ -31,15 +31,18 @@ def timed_chunks(policy: Any) -> list[float]:
     return latencies
 
 
-def run_episode(env: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
+def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
                 video: Path | None = None) -> dict[str, Any]:
-    """One episode of closed-loop control (chunks executed receding-horizon), its figures and
-    the hand path; `latencies` is the list timed_chunks() fills."""
+    """One episode of closed-loop control through the robot interface record and deploy use
+    (sim: the servo bus, its tick quantisation and calibrated limits), chunks executed
+    receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills."""
     import torch
 
     from robo.policy.base import observation_to_batch
 
-    obs, info = env.reset(seed=seed)
+    env = robot.env
+    info = robot.reset(seed=seed)
+    obs = robot.get_observation()
     policy.reset()
     generator = torch.Generator().manual_seed(seed)
     latencies.clear()
@@ -55,10 +58,11 @@ def run_episode(env: Any, policy: Any, seed: int, task: str, latencies: list[flo
         if video is not None:
             frames.append(env.render())
         action = policy.select_action(observation_to_batch(obs, task=task), generator)
-        obs, reward, terminated, truncated, info = env.step(action[0].cpu().numpy())
-        total += reward
+        robot.send_action(action[0].cpu().numpy())
+        obs, info = robot.get_observation(), robot.last_info
+        total += float(info.get("is_success", False))
         steps += 1
-        done = terminated or truncated
+        done = robot.terminated or robot.truncated
     xy = _hand_xy(env, obs["observation.state"])
     if xy is not None:
         path.append(xy)
@@ -88,9 +92,13 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
 
     from robo.env import make_env
     from robo.eval.checks import load_checked
+    from robo.robot import make_robot
 
     torch.set_num_threads(1)
     env = make_env(args["env"])
+    robot = make_robot(args["robot"], env, args["calibration"])
+    robot.connect()
+    robot.require_calibration()
     policy = load_checked(Path(args["checkpoint"]), env, args["device"])
     # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
     policy.set_execution(n_action_steps=args.get("n_action_steps"),
@@ -98,7 +106,8 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     latencies = timed_chunks(policy)
     out = []
     for seed, video in args["jobs"]:
-        out.append(run_episode(env, policy, seed, args["task"], latencies,
+        out.append(run_episode(robot, policy, seed, args["task"], latencies,
                                video=Path(video) if video else None))
+    robot.disconnect()
     env.close()
     return out

@@ -1,6 +1,8 @@
 """Per-feature normalisation from the dataset's stats (LeRobot stats.json layout).
 
 Modes: `mean_std` -> (x - mean) / std; `min_max` -> [-1, 1] from min/max; `identity`.
+A dimension that is constant in the data (std or max - min ~ 0) normalises to 0 whatever its
+value, and unnormalises to its constant.
 The mode of a feature is looked up by its exact key first, then by its type (STATE, VISUAL,
 ACTION). Stats are buffers that are *not* in the state dict: a checkpoint stores them in their own
 file, so a checkpoint without statistics fails loudly instead of running unnormalised.
@@ -19,7 +21,7 @@ from robo.errors import RoboError
 
 MODES = ("mean_std", "min_max", "identity")
 NEEDS = {"mean_std": ("mean", "std"), "min_max": ("min", "max"), "identity": ()}
-EPS = 1e-8
+CONSTANT = 1e-6  # relative spread under which a dimension counts as constant
 
 
 def feature_type(key: str, feature: Mapping[str, Any]) -> str:
@@ -58,27 +60,36 @@ class Normalizer(nn.Module):
                     "dataset or set policy.normalization"
                 )
             shape = _stat_shape(key, feature)
-            names = (f"n{i}_a", f"n{i}_b")
+            names = (f"n{i}_a", f"n{i}_b", f"n{i}_keep")
             a, b = (torch.as_tensor(np.asarray(have[s], dtype=np.float32)).reshape(shape)
                     for s in NEEDS[mode])
             if mode == "mean_std":
-                scale = b.clamp_min(1e-6)  # std: constant dims stay finite
-                offset = a
+                offset, scale = a, b
             else:  # min_max to [-1, 1]
-                scale = ((b - a) / 2).clamp_min(EPS)
-                offset = (a + b) / 2
+                offset, scale = (a + b) / 2, (b - a) / 2
+            # A dimension constant in the data has no scale to learn from: it maps to 0 (and back
+            # to its constant), instead of dividing whatever it is at eval time by ~0.
+            keep = (scale > CONSTANT * offset.abs().clamp_min(1.0)).float()
             self.register_buffer(names[0], offset, persistent=False)
-            self.register_buffer(names[1], scale, persistent=False)
+            self.register_buffer(names[1], torch.where(keep > 0, scale, torch.ones_like(scale)), persistent=False)
+            self.register_buffer(names[2], keep, persistent=False)
             self._buffers_of[key] = names
 
     def normalize(self, key: str, x: torch.Tensor) -> torch.Tensor:
         names = self._buffers_of.get(key)
         if names is None:
             return x
-        return (x - getattr(self, names[0])) / getattr(self, names[1])
+        offset, scale, keep = (getattr(self, n) for n in names)
+        return (x - offset) / scale * keep
 
     def unnormalize(self, key: str, x: torch.Tensor) -> torch.Tensor:
         names = self._buffers_of.get(key)
         if names is None:
             return x
-        return x * getattr(self, names[1]) + getattr(self, names[0])
+        offset, scale, keep = (getattr(self, n) for n in names)
+        return x * scale * keep + offset
+
+    def constant_dims(self, key: str) -> torch.Tensor | None:
+        """Boolean mask of the dimensions of `key` that are constant in the data (None: identity)."""
+        names = self._buffers_of.get(key)
+        return None if names is None else getattr(self, names[2]) == 0

@@ -1,21 +1,18 @@
 """The fast inference path of `ConditionalUnet1D`: the same network, laid out for sampling.
 
-Sampling runs the U-Net num_inference_steps times on one small chunk, where the generic kernels
-and per-module Python overhead dominate. `FastUNet(unet)` snapshots the weights once:
+Sampling runs the U-Net num_inference_steps times on one small chunk, where generic kernels and
+per-module overhead dominate. `FastUNet(unet)` snapshots the weights once:
 
-- the FiLM layers of all blocks as one matrix, so the modulation of every integration step comes
-  from one batched pass (`films`) instead of re-running the conditioning at each step;
-- each convolution as one im2col gather (index_select) plus one addmm, the weight re-laid out as
-  a contiguous (k * C_in, C_out) matrix; at batch 1 and chunk lengths this is about twice as fast
-  on CPU as the generic convolution kernel, and time-major activations beat channel-first ones
-  for these shapes (the gemm's small side is then the rows, not the columns);
-- the transposed convolution (kernel 4, stride 2) as a 3-tap conv whose 2 * C_out outputs are the
-  even and odd time steps: time-major, that interleaving is free.
+- all blocks' FiLM layers as one matrix: `films` gives every step's modulation in one pass;
+- each convolution as an im2col gather plus one addmm with a contiguous (k * C_in, C_out)
+  weight: at batch 1 about twice as fast on CPU as the conv kernel; time-major activations,
+  as the gemm is then fastest for these shapes;
+- the transposed convolution (kernel 4, stride 2) as a 3-tap conv whose 2 * C_out outputs are
+  the even and odd steps: time-major, the interleaving is free.
 
-Activations are flat time-major (B * L, C). Conv inputs live in reused buffers with one extra
-zero row in front (row 0): out-of-range taps read it, so padding costs nothing. The buffers make
-an instance single-caller, and its snapshot goes stale when the weights change: build a new one
-then. Use it under torch.inference_mode().
+Activations are flat time-major (B * L, C); conv inputs live in reused buffers whose row 0 stays
+zero, for out-of-range taps to read. So an instance serves one caller at a time, and it is stale
+once the weights change: build a new one then. Use it under torch.inference_mode().
 """
 
 from __future__ import annotations
@@ -30,6 +27,11 @@ from robo.policy.unet import ConditionalUnet1D, ConvBlock, ResBlock, sinusoidal_
 def _snap(t: torch.Tensor) -> torch.Tensor:
     """A contiguous copy that does not share the module's storage."""
     return t.detach().clone(memory_format=torch.contiguous_format)
+
+
+def _padded(rows: int, c: int, like: torch.Tensor) -> torch.Tensor:
+    """A (1 + rows, C) conv input buffer; row 0 is never written, so it stays zero."""
+    return like.new_zeros(1 + rows, c)
 
 
 def _im2col_index(b: int, length: int, kernel: int, stride: int, pad: int, device) -> torch.Tensor:
@@ -49,13 +51,13 @@ class _Conv:
         self.index: dict = {}  # (B, L) -> im2col rows
 
     @classmethod
-    def of(cls, conv: nn.Conv1d) -> "_Conv":
+    def of(cls, conv: nn.Conv1d) -> _Conv:
         w = conv.weight  # (C_out, C_in, k) -> (k, C_in, C_out): rows tap-major, as im2col lays them
         return cls(_snap(w.permute(2, 1, 0).reshape(-1, w.shape[0])), _snap(conv.bias),
                    conv.kernel_size[0], conv.stride[0], conv.padding[0])
 
     @classmethod
-    def upsampling(cls, up: nn.ConvTranspose1d) -> "_Conv":
+    def upsampling(cls, up: nn.ConvTranspose1d) -> _Conv:
         # output 2j = h[j] w1 + h[j-1] w3, output 2j+1 = h[j] w2 + h[j+1] w0: taps (j-1, j, j+1)
         if (up.kernel_size[0], up.stride[0], up.padding[0]) != (4, 2, 1):
             raise ValueError("FastUNet upsamples with ConvTranspose1d(kernel 4, stride 2, padding 1) only")
@@ -89,24 +91,30 @@ class _ConvNorm:
         y = self.conv(padded, b, length)
         c = y.shape[1]
         # (B, L, C) seen as a channels-last (B, C, 1, L): GroupNorm reads it with no transposing copy
-        x = y.view(b, length, 1, c).permute(0, 3, 2, 1)
+        x = y.view(b, length, c).transpose(1, 2).unsqueeze(2)
         y = torch.native_group_norm(x, self.weight, self.bias, b, c, length, self.groups, self.eps)[0]
-        return F.mish(y.permute(0, 3, 2, 1).reshape(b * length, c), inplace=True)
+        return F.mish(y.squeeze(2).transpose(1, 2).reshape(b * length, c), inplace=True)
 
 
 class _Res:
-    """ResBlock, with its FiLM scale and bias given (precomputed by FastUNet.films)."""
+    """ResBlock, given its FiLM (scale, bias) precomputed by FastUNet.films."""
 
     def __init__(self, block: ResBlock):
         self.block1, self.block2 = _ConvNorm(block.block1), _ConvNorm(block.block2)
         self.residual = None if isinstance(block.residual, nn.Identity) else _Conv.of(block.residual)
         self.channels = block.block1.conv.out_channels
+        self.buffers: dict = {}  # B * L -> (block2's input, the output), both zero-row padded
 
-    def __call__(self, padded: torch.Tensor, scale: torch.Tensor, bias: torch.Tensor, b: int, length: int,
-                 mid: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
-        """Reads padded (1 + B * L, C_in); writes the result into out's rows 1.. and returns out."""
+    def __call__(self, padded: torch.Tensor, film: tuple[torch.Tensor, torch.Tensor], b: int,
+                 length: int) -> torch.Tensor:
+        """padded (1 + B * L, C_in) -> the block's own (1 + B * L, C) output buffer."""
+        bufs = self.buffers.get(b * length)
+        if bufs is None:
+            bufs = self.buffers[b * length] = (_padded(b * length, self.channels, padded),
+                                               _padded(b * length, self.channels, padded))
+        mid, out = bufs
         h = self.block1(padded, b, length).view(b, length, -1)
-        torch.addcmul(bias, h, scale, out=mid[1:].view(b, length, -1))  # straight into block2's input
+        torch.addcmul(film[1], h, film[0], out=mid[1:].view(b, length, -1))  # straight into block2's input
         h = self.block2(mid, b, length)
         skip = padded[1:] if self.residual is None else self.residual(padded, b, length)
         torch.add(h, skip, out=out[1:])
@@ -132,7 +140,7 @@ class FastUNet:
             self.film_sizes = [c for b in blocks for c in (b.block1.conv.out_channels,) * 2]
         self._buffers: dict = {}
 
-    def films(self, times: torch.Tensor, global_cond: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
+    def films(self, times: torch.Tensor, global_cond: torch.Tensor) -> list[list[tuple[torch.Tensor, torch.Tensor]]]:
         """times (K,), global_cond (B, D) -> per step, every block's (scale, bias), each (B, 1, C)."""
         k, b = len(times), global_cond.shape[0]
         (w1, b1), (w2, b2) = self.time_mlp
@@ -140,43 +148,38 @@ class FastUNet:
         emb = torch.addmm(b2, F.mish(torch.addmm(b1, emb, w1)), w2)
         cond = F.mish(torch.cat([emb, global_cond.repeat(k, 1)], -1))
         films = torch.addmm(self.film_bias, cond, self.film_weight).view(k, b, 1, -1)
-        return [step.split(self.film_sizes, -1) for step in films.unbind(0)]
+        steps = [step.split(self.film_sizes, -1) for step in films.unbind(0)]
+        return [list(zip(parts[0::2], parts[1::2])) for parts in steps]
 
     def _buffer(self, key, rows: int, c: int, like: torch.Tensor) -> torch.Tensor:
-        """A reused (1 + rows, C) buffer; row 0 is never written, so it stays zero."""
-        key = (key, rows, c)
-        buf = self._buffers.get(key)
-        if buf is None or buf.device != like.device or buf.dtype != like.dtype:
-            buf = self._buffers[key] = like.new_zeros(1 + rows, c)
+        buf = self._buffers.get((key, rows))
+        if buf is None:
+            buf = self._buffers[(key, rows)] = _padded(rows, c, like)
         return buf
 
-    def _res(self, block: _Res, name, h: torch.Tensor, films, b: int, length: int) -> torch.Tensor:
-        n, c = b * length, block.channels
-        return block(h, next(films), next(films), b, length, self._buffer((name, "mid"), n, c, h),
-                     self._buffer((name, "out"), n, c, h))
-
-    def denoise(self, x: torch.Tensor, films: tuple[torch.Tensor, ...]) -> torch.Tensor:
+    def denoise(self, x: torch.Tensor, films: list[tuple[torch.Tensor, torch.Tensor]]) -> torch.Tensor:
         """x (B, H, A) -> (B, H, A), given one step's entry of `films`."""
         b, length, a = x.shape
-        parts = iter(films)
+        films = iter(films)
         h = self._buffer("x", b * length, a, x)
         h[1:].copy_(x.reshape(-1, a))
         skips = []
         for i, (res1, res2, down) in enumerate(self.down):
-            h = self._res(res2, ("down2", i), self._res(res1, ("down1", i), h, parts, b, length), parts, b, length)
+            h = res2(res1(h, next(films), b, length), next(films), b, length)
             skips.append(h)
             if down is not None:
-                out = self._buffer(("downsample", i), b * ((length - 1) // 2 + 1), h.shape[1], h)
+                length_out = (length - 1) // 2 + 1
+                out = self._buffer(("down", i), b * length_out, h.shape[1], h)
                 down(h, b, length, out=out[1:])
-                h, length = out, (length - 1) // 2 + 1
-        for i, res in enumerate(self.mid):
-            h = self._res(res, ("mid", i), h, parts, b, length)
+                h, length = out, length_out
+        for res in self.mid:
+            h = res(h, next(films), b, length)
         for i, (res1, res2, up) in enumerate(self.up):
             skip = skips.pop()
             cat = self._buffer(("cat", i), b * length, h.shape[1] + skip.shape[1], h)
             torch.cat([h[1:], skip[1:]], 1, out=cat[1:])
-            h = self._res(res2, ("up2", i), self._res(res1, ("up1", i), cat, parts, b, length), parts, b, length)
-            out = self._buffer(("upsample", i), 2 * b * length, h.shape[1], h)
+            h = res2(res1(cat, next(films), b, length), next(films), b, length)
+            out = self._buffer(("up", i), 2 * b * length, h.shape[1], h)
             up(h, b, length, out=out[1:].view(b * length, -1))  # (B * L, 2C) is (B * 2L, C), interleaved
             h, length = out, 2 * length
         y = self.final(h, b, length)

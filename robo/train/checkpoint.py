@@ -7,6 +7,11 @@
       stats.safetensors           normalisation statistics, "<feature>/<stat>" -> tensor
       training_state.safetensors  resume only: raw weights, EMA shadow, AdamW moments, RNG state
       training_state.json         resume only: step, optimiser param groups, loss curve so far
+    .<checkpoint>.history/step-N/ the previous train.keep_checkpoints - 1 checkpoints
+    .<checkpoint>.saving/         a save in progress (see save_checkpoint, recover, latest)
+
+config.json lists every file with its size, so a torn or half-written folder is never mistaken
+for a checkpoint.
 """
 
 from __future__ import annotations
@@ -121,32 +126,139 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
                     step: int, weights: Mapping[str, torch.Tensor] | None = None,
                     dataset: Mapping[str, Any] | None = None, train: Mapping[str, Any] | None = None,
                     training_state: Mapping[str, torch.Tensor] | None = None,
-                    training_meta: Mapping[str, Any] | None = None) -> Path:
-    """Write the folder atomically (a sibling temp folder renamed into place)."""
+                    training_meta: Mapping[str, Any] | None = None, keep: int = 2) -> Path:
+    """Write the checkpoint durably and atomically; the previous one moves to the history, which
+    keeps the newest `keep - 1`. At every instant `directory` or the history holds a complete one.
+
+    Order: the files into `.<name>.saving/` (config.json last: its manifest of file sizes marks
+    the folder complete), fsync all, exchange with `directory` in one step, move the previous
+    checkpoint (now at `.saving`) into the history, prune. `recover` finishes or undoes any of
+    these steps after a crash.
+    """
     from robo.policy.config import to_dict
 
     directory = Path(directory)
-    tmp = directory.with_name(directory.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
+    recover(directory, keep)
+    tmp = saving_path(directory)
     tmp.mkdir(parents=True)
     used = {*policy.state_keys, *policy.image_keys, "action"}
-    config = {
-        "format": FORMAT,
-        "policy": to_dict(policy.config),
-        "features": policy.features,
-        "fps": fps,
-        "step": step,
-        "dataset": dict(dataset or {}),
-        "train": dict(train or {}),
-    }
-    (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))  # fsynced by replace_dir
     save_file(_cpu(weights if weights is not None else policy.state_dict()), str(tmp / MODEL))
     save_file(stats_to_tensors(stats, used), str(tmp / STATS))
     if training_state is not None:
         save_file(_cpu(training_state), str(tmp / STATE))
         (tmp / STATE_META).write_text(json.dumps(dict(training_meta or {}), indent=1, default=_json_default))
-    atomic.replace_dir(tmp, directory)
+    _fault("files")
+    config = {
+        "format": FORMAT, "policy": to_dict(policy.config), "features": policy.features, "fps": fps,
+        "step": step, "dataset": dict(dataset or {}), "train": dict(train or {}),
+        "files": {p.name: p.stat().st_size for p in sorted(tmp.iterdir())},
+    }
+    (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))
+    atomic.fsync_tree(tmp)
+    _fault("written")
+    if not directory.exists():
+        os.replace(tmp, directory)
+    elif atomic.exchange(tmp, directory):
+        atomic.fsync_dir(directory.parent)
+        _fault("exchanged")
+        _archive(directory, tmp, keep)
+    else:  # no atomic exchange here: the previous one goes to the history first
+        _archive(directory, directory, keep)
+        _fault("exchanged")
+        os.replace(tmp, directory)
+    atomic.fsync_dir(directory.parent)
+    _fault("done")
     return directory
+
+
+def saving_path(directory: Path) -> Path:
+    return directory.with_name(f".{directory.name}.saving")
+
+
+def history_path(directory: Path) -> Path:
+    return directory.with_name(f".{directory.name}.history")
+
+
+def complete_step(folder: Path) -> int | None:
+    """The step of a complete checkpoint folder (its manifest matches its files); None otherwise."""
+    try:
+        config = json.loads((folder / CONFIG).read_text())
+        files = config["files"]
+        if config.get("format") != FORMAT or any((folder / n).stat().st_size != size for n, size in files.items()):
+            return None
+        return int(config["step"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def history(directory: Path) -> list[Path]:
+    """Older kept checkpoints, newest first."""
+    folder = history_path(Path(directory))
+    return sorted(folder.glob("step-*"), reverse=True) if folder.is_dir() else []
+
+
+def _archive(directory: Path, previous: Path, keep: int) -> None:
+    """Move the complete checkpoint at `previous` into the history; keep the newest keep - 1."""
+    step = complete_step(previous)
+    folder = history_path(directory)
+    if step is not None and keep > 1:
+        folder.mkdir(exist_ok=True)
+        target = folder / f"step-{step:09d}"
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(previous, target)
+        atomic.fsync_dir(folder)
+    elif previous.exists():
+        shutil.rmtree(previous)
+    for old in history(directory)[max(keep - 1, 0):]:
+        shutil.rmtree(old)
+    _fault("archived")
+
+
+def recover(directory: str | Path, keep: int = 2) -> dict[str, str]:
+    """Finish or undo a save a crash interrupted (the writer's side; readers use `latest`)."""
+    directory = Path(directory)
+    tmp = saving_path(directory)
+    done: dict[str, str] = {}
+    if not tmp.exists():
+        return done
+    tmp_step, dir_step = complete_step(tmp), complete_step(directory)
+    if dir_step is None and tmp_step is not None and not directory.exists():
+        os.replace(tmp, directory)  # the new one was complete: roll forward
+        done["rolled_forward"] = f"step {tmp_step}"
+    elif tmp_step is not None and dir_step is not None and tmp_step < dir_step:
+        _archive(directory, tmp, keep)  # exchanged already: the previous one goes to the history
+        done["archived"] = f"step {tmp_step}"
+    else:
+        shutil.rmtree(tmp)  # a save that never committed
+        done["discarded"] = "incomplete save" if tmp_step is None else f"unswapped step {tmp_step}"
+    atomic.fsync_dir(directory.parent)
+    return done
+
+
+def latest(directory: str | Path) -> Path:
+    """The newest complete checkpoint: `directory`, or after an interrupted save the one it left
+    (read-only; the next save repairs the folder)."""
+    directory = Path(directory)
+    if complete_step(directory) is not None or not directory.parent.is_dir():
+        return directory
+    found = [(step, p) for p in (saving_path(directory), *history(directory))
+             if (step := complete_step(p)) is not None]
+    if not found:
+        return directory  # read_config names what is missing
+    step, path = max(found, key=lambda sp: sp[0])
+    from robo.console import console
+
+    console.print(f"[yellow]{directory} is incomplete (an interrupted save); using step {step} from {path}[/]")
+    return path
+
+
+def _fault(point: str) -> None:
+    """Test hook: ROBO_CHECKPOINT_CRASH_AFTER=<point> kills the process there."""
+    if os.environ.get("ROBO_CHECKPOINT_CRASH_AFTER") == point:
+        import signal
+
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def _json_default(value: Any) -> Any:
@@ -179,7 +291,7 @@ def load_policy(directory: str | Path, device: str | torch.device = "cpu"):
     """The policy of a checkpoint folder, in eval mode, from its config, stats and weights only."""
     from robo.policy import make_policy
 
-    directory = Path(directory)
+    directory = latest(directory)
     config = read_config(directory)
     stats = read_stats(directory)
     path = directory / MODEL
@@ -194,8 +306,10 @@ def load_policy(directory: str | Path, device: str | torch.device = "cpu"):
     return policy.to(device).eval()
 
 
-def load_training_state(directory: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+def load_training_state(directory: str | Path, keep: int = 2) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
+    """The resumable state of a checkpoint folder, after repairing an interrupted save."""
     directory = Path(directory)
+    recover(directory, keep)
     if not (directory / STATE).is_file() or not (directory / STATE_META).is_file():
         raise RoboError(f"{directory} has no {STATE}: nothing to resume (run without train.resume=true)")
     return load_file(str(directory / STATE)), json.loads((directory / STATE_META).read_text())

@@ -31,6 +31,8 @@ class TrainConfig(Schema):
     resume: bool = param("continue from the checkpoint at paths.checkpoint")
     stop_after: Optional[int] = param("stop (with a checkpoint) after this step, e.g. for a time-limited job")
     save_every: int = param("checkpoint every N steps and at the end", min=1)
+    keep_checkpoints: int = param("checkpoints kept: the latest at paths.checkpoint, older ones in "
+                                  ".<checkpoint>.history/", min=1)
     log_every: int = param("log loss, lr and samples/s every N steps", min=1)
     metrics_file: Optional[str] = param("DVC metrics JSON; null: <paths.checkpoint>_metrics.json")
     curve_file: Optional[str] = param("DVC plot TSV (step, loss, lr); null: <paths.checkpoint>_loss.tsv")

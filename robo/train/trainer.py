@@ -61,7 +61,7 @@ class TrainState:
         return state, {"step": self.step, "param_groups": groups, "curve": self.curve}
 
     def restore(self, directory: Path, options: TrainConfig) -> None:
-        tensors, meta = ckpt.load_training_state(directory)
+        tensors, meta = ckpt.load_training_state(directory, options.keep_checkpoints)
         if meta.get("batch_size") != options.batch_size:
             raise RoboError(f"{directory}: saved with train.batch_size={meta.get('batch_size')}, now "
                             f"{options.batch_size}: resume needs the same batch size")
@@ -188,7 +188,8 @@ def fit(policy: PolicyConfig | Mapping, options: TrainConfig, dataset, *, featur
         meta.update(seed=options.seed, batch_size=options.batch_size, world=world)
         ckpt.save_checkpoint(out_dir, model, stats=stats, fps=fps, step=state.step,
                              weights=state.ema.weights(model) if state.ema else None, dataset=dict(dataset_info or {}),
-                             train=dataclasses.asdict(options), training_state=tensors, training_meta=meta)
+                             train=dataclasses.asdict(options), training_state=tensors, training_meta=meta,
+                             keep=options.keep_checkpoints)
 
     start = time.perf_counter()
     bar = _progress(show_progress and fabric.is_global_zero, state.step, end, meter)

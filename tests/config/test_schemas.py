@@ -143,3 +143,13 @@ def test_library_entries_are_named_after_their_verb():
         source = inspect.getsource(stage.fn)
         verb = {"eval": "evaluate"}.get(name, name)
         assert f"import {verb}" in source or f" {verb}(" in source, name
+
+
+@pytest.mark.parametrize(("override", "key"), [
+    ("robot.id=../outside", "robot.id"), ("robot.id=a/b", "robot.id"), ("robot.id=..", "robot.id"),
+    ("annotate.template='{x.__class__}'", "annotate.template"), ("annotate.template='{side[0]}'", "annotate.template"),
+    ("annotate.template='{side!r}'", "annotate.template")])
+def test_identifiers_and_templates_are_checked_before_they_reach_a_path_or_an_object(override, key):
+    out = robo("calibrate", "--cfg", override, cwd=ROOT)
+    assert out.returncode == 2 and key in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert robo("calibrate", "--cfg", "robot.id=arm-2.left_A", cwd=ROOT).returncode == 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -118,3 +119,75 @@ def test_random_kills(tmp_path):
         assert w.num_episodes == report["episodes"]
         w.close()
         assert validate_dataset(root)["ok"]
+
+
+@pytest.mark.parametrize("step", ["videos", "data"])
+def test_a_repair_sets_aside_instead_of_deleting(tmp_path, step):
+    """The bytes of the interrupted episode go to quarantine/, which validate reports and can clear."""
+    from robo.config import preset
+    from robo.dataset.validate import validate
+
+    root = tmp_path / "ds"
+    proc = run_writer(root, saved=2, endless=False, env={"ROBO_WRITER_CRASH_AFTER": f"{step}:2"})
+    proc.communicate(timeout=120)
+    w = DatasetWriter.open(root)
+    w.close()
+    folders = list((root / layout.QUARANTINE).iterdir())
+    assert len(folders) == 1
+    repair = json.loads((folders[0] / "repair.json").read_text())
+    assert repair["truncated"] and set(repair["truncated"]) <= set(repair["quarantined"])
+    for rel in repair["quarantined"]:  # every original is there, whole
+        assert (folders[0] / rel).stat().st_size > 0
+    video = next(r for r in repair["quarantined"] if r.endswith(".mp4") and r.startswith("videos/"))
+    from robo.dataset.video import probe
+
+    assert probe(folders[0] / video)["frames"] > probe(root / video)["frames"]  # the cut frames are kept aside
+    report = validate_dataset(root)
+    assert report["ok"] and any(m["check"] == "quarantine" for m in report["warnings"])
+    assert len(LeRobotDataset(root)) == 24  # readers ignore it
+    cleared = validate(preset("validate", dataset=str(root), calibration=None, clear_quarantine=True))
+    assert cleared["quarantine_cleared"] and not (root / layout.QUARANTINE).exists()
+
+
+def test_a_failed_save_refuses_further_use_and_loses_nothing(tmp_path, monkeypatch):
+    """A full disk in the middle of a save: a clear error, no reuse of the writer, the saved
+    episodes intact, and the reopened dataset appends again."""
+    import errno
+
+    from robo.dataset.synthetic import features, frame
+    from robo.errors import RoboError
+
+    root = tmp_path / "ds"
+    cams = ("top", "wrist")
+    rng = np.random.default_rng(0)
+    w = DatasetWriter.create(root, fps=30, features=features(cams, 32, 4), robot_type="t", video_codec="h264")
+    for ep in range(2):
+        for i in range(10):
+            w.add_frame(frame(ep, i, rng, cams, 32, 4), task="reach")
+        w.save_episode({"ep": ep})
+    real = layout.write_parquet_atomic
+
+    def full_disk(path, table):
+        if "/data/" in str(path):
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, table)
+
+    monkeypatch.setattr(layout, "write_parquet_atomic", full_disk)
+    for i in range(10):
+        w.add_frame(frame(2, i, rng, cams, 32, 4), task="reach")
+    with pytest.raises(RoboError, match=r"saving episode 2 failed.*No space left.*intact.*record.resume=true"):
+        w.save_episode({"ep": 2})
+    with pytest.raises(RoboError, match="cannot be used after"):
+        w.add_frame(frame(2, 0, rng, cams, 32, 4), task="reach")
+    w.close()
+    monkeypatch.setattr(layout, "write_parquet_atomic", real)
+    assert validate_dataset(root)["episodes"] == 2
+    w = DatasetWriter.open(root)  # the repair
+    assert w.num_episodes == 2
+    for i in range(10):
+        w.add_frame(frame(3, i, rng, cams, 32, 4), task="reach")
+    assert w.save_episode({"ep": 3}) == 2
+    w.close()
+    report = validate_dataset(root)
+    assert report["ok"], report["errors"]
+    assert report["episodes"] == 3 and LeRobotDataset(root).episode_metadata(1) == {"ep": 1}

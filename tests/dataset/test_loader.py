@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 import torch
 
+from robo.dataset.features import image_key
 from robo.dataset.loader import WindowedDataset
 from robo.dataset.reader import LeRobotDataset
 from robo.errors import RoboError
 
-CAM = "observation.images.top"
+CAM = image_key("top")
 
 
 @pytest.fixture
@@ -98,20 +99,55 @@ def test_episode_subset(base_dataset):
         WindowedDataset(base_dataset, video_keys=[], episodes=[3])
 
 
-def test_batch_equals_collated_items(base_dataset, windows):
-    from robo.dataset.loader import make_loader
+def flip(x):
+    return x.flip(-1)
 
-    ds = WindowedDataset(base_dataset, windows, in_memory=True, episodes=[1, 2])
-    picks = [0, 14, 15, 34]
-    want = torch.utils.data.default_collate([ds[i] for i in picks])
-    got = ds[picks]
-    assert set(got) == set(want)
+
+@pytest.mark.parametrize("episodes, picks, transform", [
+    ([1, 2], [0, 14, 15, 34], None),  # an episode subset: first and last frames of both episodes
+    (None, [0, 19, 20, 27, 34, 35, -1], flip),  # every episode boundary, a negative index
+])
+def test_batch_equals_collated_items(base_dataset, windows, episodes, picks, transform):
+    ds = WindowedDataset(base_dataset, windows, in_memory=True, episodes=episodes, image_transform=transform)
+    items = [ds[i] for i in picks]
+    assert all(type(it["index"]) is int and type(it["timestamp"]) is float and type(it["task"]) is str
+               for it in items)
+    pads = np.stack([it["action_is_pad"].numpy() for it in items] + [it["observation.state_is_pad"].numpy()
+                                                                    for it in items])
+    assert pads.any(0).any() and pads[:, 0].any() and pads[:, -1].any()  # padding at both episode ends
+    want = torch.utils.data.default_collate(items)
+    got = ds.batch(picks)
+    assert list(got) == list(want)
     for key, value in want.items():
         if key == "task":
             assert got[key] == value
         else:
             assert got[key].shape == value.shape, key
             assert torch.equal(got[key].to(value.dtype), value), key
+    assert torch.equal(ds[picks][CAM], got[CAM])
+
+
+def test_without_window_tables(base_dataset, windows, monkeypatch):
+    """Datasets too large for precomputed window tables clamp each window on the fly."""
+    from robo.dataset import loader
+
+    ref = WindowedDataset(base_dataset, windows, in_memory=True, episodes=[2, 1])
+    monkeypatch.setattr(loader, "TABLE_BYTES", 0)
+    ds = WindowedDataset(base_dataset, windows, in_memory=True, episodes=[2, 1])
+    assert all(f.table is None for f in ds._fields)
+    picks = [0, 19, 20, 34, -1]
+    for i in picks:
+        for key, value in ref[i].items():
+            assert torch.equal(ds[i][key], value) if torch.is_tensor(value) else ds[i][key] == value, key
+    for key, value in ref.batch(picks).items():
+        assert torch.equal(ds.batch(picks)[key], value) if torch.is_tensor(value) else ds.batch(picks)[key] == value
+
+
+def test_make_loader(base_dataset, windows):
+    from robo.dataset.loader import make_loader
+
+    ds = WindowedDataset(base_dataset, windows, in_memory=True, episodes=[1, 2])
     batches = list(make_loader(ds, batch_size=8, shuffle=True, generator=torch.Generator().manual_seed(0)))
     assert sum(len(b["index"]) for b in batches) == len(ds) == 35
+    assert sorted(torch.cat([b["index"] for b in batches]).tolist()) == list(range(20, 55))
     assert batches[0][CAM].shape == (8, 2, 3, 32, 32)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -131,3 +132,29 @@ def test_v2_dataset_needs_conversion(tmp_path):
     (tmp_path / "meta" / "info.json").write_text(json.dumps({"codebase_version": "v2.1", "fps": 30}))
     with pytest.raises(RoboError, match="v2.1.*convert"):
         LeRobotDataset(tmp_path)
+
+
+def test_append_to_a_dataset_whose_episode_metadata_spans_two_files(tmp_path):
+    """LeRobot spreads meta/episodes over several files; appending must not copy rows into file-000."""
+    from robo.dataset import meta as mt
+    from robo.dataset.synthetic import frame, make_dataset
+
+    root = make_dataset(tmp_path / "ds", episodes=3, frames=10, cameras=("top",), codec="h264")
+    table = pq.read_table(root / layout.EPISODES_FILE)
+    first, second = table.slice(0, 2), table.slice(2)
+    col = second.schema.get_field_index("meta/episodes/file_index")
+    second = second.set_column(col, "meta/episodes/file_index", pa.array([1] * second.num_rows, pa.int64()))
+    pq.write_table(first, root / layout.EPISODES_FILE)
+    pq.write_table(second, root / layout.episodes_path(0, 1))
+    rng = np.random.default_rng(1)
+    with DatasetWriter.open(root) as w:
+        for ep in range(2):
+            for i in range(10):
+                w.add_frame(frame(3 + ep, i, rng, ("top",), 32, 6), task="reach the goal")
+            w.save_episode({"seed": 10 + ep})
+    rows = mt.read_episodes(root)
+    assert [r["episode_index"] for r in rows] == [0, 1, 2, 3, 4]  # no row twice
+    assert pq.read_metadata(root / layout.EPISODES_FILE).num_rows == 2  # file-000 untouched
+    assert pq.read_metadata(root / layout.episodes_path(0, 1)).num_rows == 3  # the appends went to the last file
+    assert validate_dataset(root)["ok"]
+    assert len(LeRobotDataset(root)) == 50

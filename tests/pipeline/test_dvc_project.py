@@ -48,3 +48,68 @@ def test_pick_place_params_are_fresh(tmp_path: Path) -> None:
     write_params(fresh, ["+experiment=pick_place_cpu"], ROOT)
     assert (ROOT / "pipelines" / "pick_place" / "params.yaml").read_text() == fresh.read_text()
     assert yaml.safe_load(fresh.read_text())["env"]["name"] == "pick_place"
+
+
+# Code that cannot change what a stage computes: output formatting, tracking, errors, finding the
+# project, composing and checking the config (its values are DVC params already).
+NOT_RESULTS = {"robo/console.py", "robo/tracking.py", "robo/errors.py", "robo/project.py", "robo/registry.py",
+               "robo/stage.py", "robo/config", "robo/__init__.py", "robo/cli.py", "robo/__main__.py"}
+
+
+PLUGIN_PACKAGES = {"robo.env", "robo.robot", "robo.teleop", "robo.policy"}
+
+
+def _imports(path: Path) -> set[str]:
+    """Every robo module a file imports, at the top or inside functions."""
+    import ast
+
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            found |= {f"{node.module}.{a.name}" for a in node.names}
+    return {m for m in found if m.split(".")[0] == "robo"}
+
+
+def _file(module: str) -> Path | None:
+    base = ROOT / Path(*module.split("."))
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _unit(path: Path) -> str:
+    """The dependency a module falls under: its top-level package folder, or the module file."""
+    rel = path.relative_to(ROOT).parts
+    return "/".join(rel[:2]) if len(rel) > 2 or rel[1] in ("__init__.py",) else "/".join(rel)
+
+
+def code_units(stage: str) -> set[str]:
+    todo, seen, units = [ROOT / "stages" / f"{stage}.py"], set(), set()
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        for module in _imports(path):
+            found = _file(module)
+            if found is not None:
+                units.add(_unit(found))
+                todo.append(found)
+                if module in PLUGIN_PACKAGES:  # its plugins load by name at run time
+                    todo += [p for p in found.parent.glob("*/*.py")]
+    return units - NOT_RESULTS
+
+
+def test_each_stage_depends_on_all_the_code_it_runs() -> None:
+    """Walks what each stage module imports (lazily too): every robo package it reaches must be a
+    dep of its DVC stage, so a fix in that code reruns the stage."""
+    for name, spec in _stages().items():
+        body = spec.get("do", spec)
+        deps = {d for d in body.get("deps", []) if not d.startswith("${")}
+        need = code_units(name) | {f"stages/{name}.py"}
+        missing = {u for u in need if not any(u == d or u.startswith(d.rstrip("/") + "/") for d in deps)}
+        assert not missing, f"dvc.yaml stage {name} misses deps {sorted(missing)}"

@@ -12,7 +12,8 @@ from safetensors.torch import save_file
 from robo.errors import RoboError
 from robo_testing import vision
 from robo.policy.noise import DDPMSchedule, flow_times, make_betas
-from robo.policy.unet import ConditionalUnet1D, conv_tl, upsample_tl
+from robo.policy.unet import ConditionalUnet1D
+from robo.policy.unet_sampler import FastUNet, _Conv
 from robo.policy.vision import ImageEncoder, ResNetBackbone, SpatialSoftmax
 
 
@@ -66,15 +67,20 @@ def test_random_crop_in_training_centre_crop_in_eval():
     assert len(set(lefts.tolist())) > 1  # each image its own crop
 
 
+def padded(x: torch.Tensor) -> torch.Tensor:
+    """(B, L, C) -> FastUNet's conv input layout: a zero row, then the B * L rows."""
+    return torch.cat([x.new_zeros(1, x.shape[2]), x.reshape(-1, x.shape[2])])
+
+
 def test_matmul_convolution_matches_conv1d():
     torch.manual_seed(0)
-    for stride, kernel in ((1, 5), (2, 3), (1, 1)):
+    for stride, kernel in ((1, 5), (2, 3), (1, 1), (1, 3)):
         conv = torch.nn.Conv1d(6, 10, kernel, stride, kernel // 2)
         x = torch.randn(3, 16, 6)
         ref = F.conv1d(x.transpose(1, 2), conv.weight, conv.bias, stride, kernel // 2).transpose(1, 2)
-        assert torch.allclose(conv_tl(x, conv), ref, atol=1e-5)
-        with torch.inference_mode():  # the matmul path of inference
-            assert torch.allclose(conv_tl(x, conv, {}), ref, atol=1e-5)
+        with torch.inference_mode():
+            out = _Conv.of(conv)(padded(x), 3, 16)
+        assert torch.allclose(out.view(3, -1, 10), ref, atol=1e-5)
 
 
 def test_matmul_upsampling_matches_conv_transpose():
@@ -83,20 +89,42 @@ def test_matmul_upsampling_matches_conv_transpose():
     x = torch.randn(2, 7, 6)
     ref = F.conv_transpose1d(x.transpose(1, 2), up.weight, up.bias, 2, 1).transpose(1, 2)
     with torch.inference_mode():
-        assert torch.allclose(upsample_tl(x, up, {}), ref, atol=1e-5)
+        out = _Conv.upsampling(up)(padded(x), 2, 7)
+    assert torch.allclose(out.view(2, 14, 5), ref, atol=1e-5)
 
 
-def test_unet_size_and_precomputed_film_equivalence():
+def test_unet_size_and_state_dict_layout():
     net = ConditionalUnet1D(7, 2 * 10, [64, 128, 256], 5, 8, 128)
     n = sum(p.numel() for p in net.parameters())
     assert 4.0e6 < n < 5.0e6  # the "about 4.5 M parameters" of the latency benchmark
-    x, t, g = torch.randn(2, 16, 7), torch.tensor([3, 70]), torch.randn(2, 20)
-    films = net.films(net.cond_embedding(t, g))
-    assert torch.allclose(net(x, t, g), net.denoise(x, films), atol=1e-6)
+    shapes = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    assert len(shapes) == 148  # checkpoints of the earlier layout load unchanged
+    assert shapes["time_mlp.2.weight"] == (128, 512)
+    assert shapes["down.0.0.block1.conv.weight"] == (64, 7, 5) and shapes["down.0.0.residual.weight"] == (64, 7, 1)
+    assert shapes["down.0.0.film.weight"] == (128, 148) and shapes["down.0.2.weight"] == (64, 64, 3)
+    assert shapes["mid.1.block2.norm.bias"] == (256,) and shapes["up.0.0.block1.conv.weight"] == (128, 512, 5)
+    assert shapes["up.1.2.weight"] == (64, 64, 4) and shapes["final.conv.weight"] == (64, 64, 5)
+    assert shapes["final_out.weight"] == (7, 64, 1)
     with pytest.raises(RoboError, match="multiples"):
         ConditionalUnet1D(2, 4, [12, 24], groups=8)
 
 
+@pytest.mark.parametrize("down_dims,kernel", [([16, 32, 64], 5), ([16, 32], 3)])
+@pytest.mark.parametrize("b", [1, 3])
+def test_fast_sampler_matches_reference(down_dims, kernel, b):
+    torch.manual_seed(0)
+    net = ConditionalUnet1D(3, 6, down_dims, kernel, 8, 16)
+    x, times, g = torch.randn(b, 8, 3), torch.tensor([70.0, 3.0]), torch.randn(b, 6)
+    with torch.inference_mode():
+        fast = FastUNet(net)
+        steps = fast.films(times, g)
+        outs = [fast.denoise(x, films) for films in steps]
+        again = fast.denoise(x, steps[0])  # the reused buffers keep no state between calls
+    with torch.no_grad():
+        refs = [net(x, t.expand(b), g) for t in times]
+    for out, ref in zip(outs, refs):
+        assert out.shape == (b, 8, 3) and torch.allclose(out, ref, atol=1e-5)
+    assert torch.equal(again, outs[0])
 def test_squared_cosine_schedule_and_ddim_plan():
     betas = make_betas("squaredcos_cap_v2", 100)
     assert betas.max() <= 0.999 and betas[0] < 1e-3 and torch.all(betas[1:] >= betas[:-1] - 1e-12)
@@ -123,18 +151,33 @@ def test_flow_times_follow_pi0():
     assert math.isfinite(tau.std().item())
 
 
-def test_inference_path_matches_training_path():
-    torch.manual_seed(0)
-    net = ConditionalUnet1D(3, 6, [16, 32, 64], 5, 8, 16)
-    x, t, g = torch.randn(2, 8, 3), torch.tensor([3, 70]), torch.randn(2, 6)
-    films = net.films(net.cond_embedding(t, g))
-    with torch.inference_mode():
-        fast = net.denoise(x, net.split_films(films))
-    assert torch.allclose(net(x, t, g), fast, atol=1e-5)
-    with torch.no_grad():  # a weight update invalidates the cached inference layout
-        net.down[0][0].block1.conv.weight.mul_(2.0)
-    with torch.inference_mode():
-        again = net.denoise(x, net.split_films(films))
-    assert torch.allclose(net(x, t, g), again, atol=1e-5) and not torch.allclose(fast, again)
-    with torch.no_grad():  # outside inference mode the same call takes the plain path
-        assert torch.allclose(net.denoise(x, net.split_films(films)), again, atol=1e-5)
+def test_policy_prediction_follows_weight_changes():
+    """No stale sampler: predictions use the weights after load_state_dict and after training."""
+    from policy_helpers import table_stats
+    from robo_testing import tiny_policy
+
+    feats = {"observation.state": {"dtype": "float32", "shape": [4]}, "action": {"dtype": "float32", "shape": [2]}}
+    cfg = tiny_policy("diffusion", cameras=[])
+
+    def build(seed):
+        torch.manual_seed(seed)
+        return cfg.build(feats, table_stats(feats)).eval()
+
+    obs = {"observation.state": torch.rand(1, 4)}
+
+    def chunk(policy):
+        return policy.predict_action_chunk(obs, torch.Generator().manual_seed(0))
+
+    policy, other = build(0), build(1)
+    first = chunk(policy)
+    policy.load_state_dict(other.state_dict())
+    assert torch.equal(chunk(policy), chunk(other)) and not torch.allclose(first, chunk(policy))
+    policy.train()
+    opt = torch.optim.SGD(policy.parameters(), lr=0.5)
+    batch = {"observation.state": torch.rand(4, 2, 4), "action": torch.rand(4, 8, 2)}
+    policy.compute_loss(batch)[0].backward()
+    opt.step()
+    policy.eval()
+    moved = build(2)
+    moved.load_state_dict(policy.state_dict())
+    assert torch.equal(chunk(policy), chunk(moved)) and not torch.allclose(chunk(policy), chunk(other))

@@ -119,7 +119,7 @@ def test_set_execution_switches_act_to_temporal_ensembling():
 @pytest.mark.parametrize("mode", ["mean_std", "min_max"])
 def test_normalizer_round_trip(mode):
     feats = {"observation.state": {"dtype": "float32", "shape": [3]}}
-    stats = {"observation.state": {"mean": [1.0, -2.0, 0.5], "std": [2.0, 0.5, 1e-9],
+    stats = {"observation.state": {"mean": [1.0, -2.0, 0.5], "std": [2.0, 0.5, 0.0],
                                    "min": [0.0, -3.0, 0.5], "max": [4.0, -1.0, 0.5]}}
     norm = Normalizer(feats, stats, {"STATE": mode})
     x = torch.tensor([[3.0, -1.5, 0.5]])
@@ -128,9 +128,21 @@ def test_normalizer_round_trip(mode):
         assert torch.allclose(y[0, :2], torch.tensor([0.5, 0.5]))
     else:
         assert torch.allclose(y[0, :2], torch.tensor([1.0, 1.0]))
-    assert torch.isfinite(y).all()  # a constant dimension stays finite
     assert torch.allclose(norm.unnormalize("observation.state", y), x)
     assert not dict(norm.state_dict())  # stats live in their own checkpoint file
+
+
+@pytest.mark.parametrize("mode", ["mean_std", "min_max"])
+def test_a_dimension_constant_in_training_maps_to_zero_at_eval(mode):
+    """Constant in the data (here 0.5 in every frame), another value at eval time: it must stay
+    0 after normalisation, not be divided by ~0 (it was 4e7 with min_max's clamp_min(1e-8))."""
+    feats = {"observation.state": {"dtype": "float32", "shape": [2]}}
+    stats = {"observation.state": {"mean": [0.0, 0.5], "std": [1.0, 0.0], "min": [-1.0, 0.5], "max": [1.0, 0.5]}}
+    norm = Normalizer(feats, stats, {"STATE": mode})
+    y = norm.normalize("observation.state", torch.tensor([[0.3, 0.9]]))
+    assert y[0, 1].item() == 0.0 and y[0, 0].item() == pytest.approx(0.3)
+    assert norm.unnormalize("observation.state", torch.tensor([[0.3, 7.0]]))[0, 1].item() == 0.5
+    assert norm.constant_dims("observation.state").tolist() == [False, True]
 
 
 def test_missing_stats_and_bad_camera_are_user_errors():

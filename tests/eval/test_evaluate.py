@@ -1,0 +1,119 @@
+"""`robo eval` in-process on a tiny trained policy: the robot interface, seeds, failed runs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from robo.errors import RoboError
+from robo_testing import config, preset, run_stage, tiny_policy
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A calibrated robot, 3 recorded obstacle episodes and a bc policy trained 10 steps on them."""
+    from robo.console import set_quiet
+    from robo.dataset.stats import stats
+    from robo.train.trainer import train
+
+    set_quiet(True)
+    tmp = tmp_path_factory.mktemp("eval")
+    cfg = config(tmp, "env=obstacle", "record.episodes=3")
+    run_stage("calibrate", cfg)
+    run_stage("record", cfg)
+    stats(tmp / "raw", tmp / "dataset", image_samples_per_episode=1, bins=64)
+    train(tiny_policy("bc", cameras=[]), preset("train", steps=10, batch_size=8, log_every=5, threads=1),
+          dataset=tmp / "dataset", checkpoint=tmp / "ckpt", show_progress=False)
+    yield tmp, cfg
+    set_quiet(False)
+
+
+def evaluate(tmp, cfg, out, **options):
+    from robo.config import typed
+    from robo.eval.evaluate import evaluate
+
+    ecfg = preset("eval", **{"episodes": 2, "workers": 1, "videos": 1, "overlay_demos": 2, **options})
+    return evaluate(tmp / "ckpt", typed(cfg.env), typed(cfg.robot), ecfg, dataset=tmp / "dataset",
+                    calibration_dir=tmp / "cal", out=out)
+
+
+def test_eval_writes_metrics_episodes_rollouts_and_overlay(trained):
+    tmp, cfg = trained
+    figures = evaluate(tmp, cfg, tmp / "out")
+    metrics = json.loads((tmp / "out" / "metrics.json").read_text())
+    assert metrics["episodes"] == 2 and 0 <= figures["success_rate"] <= 1
+    assert len((tmp / "out" / "episodes.jsonl").read_text().splitlines()) == 2
+    assert len(list((tmp / "out" / "rollouts").glob("*.mp4"))) == 1
+    assert (tmp / "out" / "overlay.png").stat().st_size > 1000
+
+
+def test_a_failed_eval_leaves_the_previous_evaluation_whole(trained, monkeypatch):
+    from robo.eval import evaluate as module
+
+    tmp, cfg = trained
+    evaluate(tmp, cfg, tmp / "keep")
+    before = {p.relative_to(tmp / "keep"): p.read_bytes() for p in (tmp / "keep").rglob("*") if p.is_file()}
+
+    def broken(results):  # fails after the rollouts wrote their videos
+        raise RuntimeError("disk full while summarising")
+
+    monkeypatch.setattr(module, "summarize", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        evaluate(tmp, cfg, tmp / "keep", episodes=3)
+    after = {p.relative_to(tmp / "keep"): p.read_bytes() for p in (tmp / "keep").rglob("*") if p.is_file()}
+    assert after == before  # the old metrics next to their own rollouts
+    assert not list(tmp.glob(".keep.tmp-*"))
+
+
+def test_eval_refuses_seeds_that_recorded_the_training_data(trained):
+    from robo.dataset.reader import DatasetMeta
+
+    tmp, cfg = trained
+    seed = DatasetMeta(tmp / "dataset").episode_metadata(1)["seed"]
+    with pytest.raises(RoboError, match=rf"eval seeds {seed}\.\.{seed} were used to record"):
+        evaluate(tmp, cfg, tmp / "no", seed=seed - 1, episodes=3)
+
+
+def test_eval_refuses_an_uncalibrated_robot(trained):
+    tmp, cfg = trained
+    from robo.config import compose, validate
+
+    other = validate(compose([f"paths.calibration={tmp / 'cal'}", "robot.id=never_calibrated", "env=obstacle",
+                              "tracking.enabled=false"]))
+    with pytest.raises(RoboError, match="never_calibrated.*not calibrated"):
+        evaluate(tmp, other, tmp / "no")
+
+
+def test_rollouts_go_through_the_servo_bus_like_recording(trained):
+    """The action reaches the simulator as the bus's goal ticks: quantised to the encoder grid
+    and clipped to the calibrated range, exactly as while recording."""
+    import torch
+
+    from robo.env import make_env
+    from robo.eval.rollout import run_episode
+    from robo.robot import make_robot
+
+    tmp, cfg = trained
+    env = make_env(cfg.env)
+    robot = make_robot(cfg.robot, env, str(tmp / "cal"))
+    robot.connect()
+    sent = np.array([0.30001, 1.00003])  # between ticks
+
+    class Constant:
+        def reset(self):
+            pass
+
+        def select_action(self, obs, generator=None):
+            return torch.tensor(sent[None], dtype=torch.float32)
+
+    ctrl = []
+    step = env.step
+    env.step = lambda a: (ctrl.append(np.array(a)), step(a))[1]
+    run_episode(robot, Constant(), seed=123456, task="t", latencies=[])
+    assert ctrl and not np.allclose(ctrl[0], sent, atol=1e-9)  # not the raw action ...
+    tpu = np.array([s.ticks_per_unit for s in robot.specs])
+    assert np.abs(ctrl[0] - sent).max() * tpu.max() <= 1.0  # ... but within one tick of it
+    robot.disconnect()
+    env.close()
