@@ -12,7 +12,7 @@ from robo.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 
-__all__ = ["ROOT", "config", "copy_project", "preset", "robo", "robo_cmd", "run_stage", "tiny_policy", "TINY_VISION", "vision"]
+__all__ = ["ROOT", "clone_project", "config", "copy_project", "git", "preset", "robo", "robo_cmd", "run_stage", "tiny_policy", "TINY_VISION", "vision"]
 
 TINY_VISION = {"channels": [8, 16], "keypoints": 8, "feature_dim": 16}
 TINY = {
@@ -50,8 +50,26 @@ def run_stage(name: str, cfg):
     return stage.fn(stage.view(cfg))
 
 
+GIT_ENV = {"GIT_AUTHOR_NAME": "robo tests", "GIT_AUTHOR_EMAIL": "tests@robo", "GIT_COMMITTER_NAME": "robo tests",
+           "GIT_COMMITTER_EMAIL": "tests@robo"}
+
+
+def clone_project(dest: Path) -> Path:
+    """A `git clone` of this project's repository (its committed files: .gitignore, .dvcignore,
+    dvc.yaml, the code DVC hashes): what a user gets. DVC workflow tests run on it, shrunk only
+    through parameters."""
+    subprocess.run(["git", "clone", "-q", str(ROOT), str(dest)], check=True, capture_output=True)
+    return dest
+
+
+def git(repo: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", *args], cwd=repo, env={**os.environ, **GIT_ENV}, check=True, capture_output=True,
+                          text=True)
+
+
 def copy_project(dest: Path) -> Path:
-    """conf/, params.yaml, dvc.yaml and pipelines/ of this project in a fresh folder."""
+    """conf/, params.yaml, dvc.yaml and pipelines/ of this project in a fresh folder: enough for
+    stages run through the CLI (DVC workflows use clone_project)."""
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copytree(ROOT / "conf", dest / "conf")
     for name in ("params.yaml", "dvc.yaml"):

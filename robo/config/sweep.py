@@ -46,9 +46,9 @@ class _Job:
     """The task function Hydra's launcher calls once per job (picklable for remote launchers)."""
 
     def __init__(self, stage: str, root: str, group: str, quiet: bool, params: Path | None,
-                 outputs: list[str]):
+                 outputs: dict[tuple[str, ...], dict[str, str]]):
         self.stage, self.root, self.group, self.quiet, self.params = stage, root, group, quiet, params
-        self.outputs = outputs
+        self.outputs = outputs  # job overrides -> the paths.* it writes, from its own config
 
     def __call__(self, cfg) -> int:
         from hydra.core.hydra_config import HydraConfig
@@ -59,9 +59,9 @@ class _Job:
         # e.g. data/checkpoints/diffusion@train.seed=1.
         tag = ",".join(o.replace("/", "-").replace("'", "").replace('"', "") for o in overrides)
         tag = tag or f"job{hc.job.num}"
-        for key in self.outputs:
+        for key, path in self.outputs.get(tuple(sorted(overrides)), {}).items():
             if not any(o.startswith(f"paths.{key}=") for o in overrides):
-                overrides.append(f"paths.{key}='{cfg.paths[key]}@{tag}'")  # quoted: the tag has , and =
+                overrides.append(f"paths.{key}='{path}@{tag}'")  # quoted: the tag has , and =
         env = {**os.environ, "ROBO_GROUP": self.group}
         cmd = job_command(self.stage, overrides, self.quiet, self.params)
         proc = subprocess.Popen(cmd, cwd=self.root, env=env)
@@ -84,15 +84,19 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
     from robo.config.compose import compose, load_params
     from robo.config.validate import validate
 
+    from stages import stages
+
     jobs = expand(overrides)
+    writes = stages()[stage].outputs
+    outputs = {}
     for job in jobs:  # fail before any work starts, with the one-line schema error
-        validate(load_params(params, job) if params is not None else compose(job, root))
+        cfg = validate(load_params(params, job) if params is not None else compose(job, root))
+        # where this job writes, from the config it will run with (the params file's, with --params)
+        if len(jobs) > 1:
+            outputs[tuple(sorted(job))] = {key: str(cfg.paths[key]) for key in writes}
     sweep_id = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
     group = f"sweep-{stage}-{sweep_id}"
     console.print(f"sweep {group}: {len(jobs)} job(s)")
-    from stages import stages
-
-    outputs = list(stages()[stage].outputs) if len(jobs) > 1 else []
     task = _Job(stage, str(root), group, quiet, params, outputs)
     sweep_dir = root / ".robo" / "sweeps" / sweep_id
     hydra_args = [

@@ -59,3 +59,26 @@ def test_sweep_jobs_get_their_own_outputs(project: Path) -> None:
     second = (project / "reports" / "report@pipeline.policies=[flow],tracking=off" / "report.md").read_text()
     assert "| bc |" in first and "| flow |" not in first
     assert "| flow |" in second and "| bc |" not in second
+
+
+def test_sweep_outputs_come_from_the_params_file(project: Path, tmp_path: Path) -> None:
+    """With --params the jobs' own outputs derive from that file's paths, not from conf/."""
+    import yaml
+
+    data = yaml.safe_load((project / "params.yaml").read_text())
+    data["paths"]["evaluations"] = "other/eval"
+    data["paths"]["report"] = "other/report"
+    params = project / "other.yaml"
+    params.write_text(yaml.safe_dump(data))
+    for i, policy in enumerate(["bc", "flow"]):
+        d = project / "other" / "eval" / policy
+        d.mkdir(parents=True)
+        (d / "metrics.json").write_text(json.dumps({
+            "policy": policy, "episodes": 10, "success_rate": 0.5, "success_ci_low": 0.2, "success_ci_high": 0.8,
+            "collision_rate": 0.5, "mean_return": 0.5, "mean_length": 100.0, "latency_ms_p50": 5.0}))
+    out = robo("report", "-m", "report.title=A,B", "pipeline.policies=[bc,flow]", "tracking.enabled=false",
+               "--params", str(params), cwd=project)
+    assert out.returncode == 0, out.stderr
+    made = sorted(p.parent.name for p in (project / "other").glob("report@*/report.md"))
+    assert len(made) == 2 and all("report.title=" in m for m in made), made
+    assert not (project / "reports").exists()  # nothing where conf/'s paths point

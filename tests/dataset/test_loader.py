@@ -112,9 +112,8 @@ def test_batch_equals_collated_items(base_dataset, windows, episodes, picks, tra
     items = [ds[i] for i in picks]
     assert all(type(it["index"]) is int and type(it["timestamp"]) is float and type(it["task"]) is str
                for it in items)
-    pads = np.stack([it["action_is_pad"].numpy() for it in items] + [it["observation.state_is_pad"].numpy()
-                                                                    for it in items])
-    assert pads.any(0).any() and pads[:, 0].any() and pads[:, -1].any()  # padding at both episode ends
+    # padding at both episode ends: the past of first frames, the future of last frames
+    assert any(it["observation.state_is_pad"][0] for it in items) and any(it["action_is_pad"][-1] for it in items)
     want = torch.utils.data.default_collate(items)
     got = ds.batch(picks)
     assert list(got) == list(want)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from robo_testing import ROOT, copy_project, robo
+from robo_testing import clone_project, git, robo
 
 TINY = [
     "record.episodes=6",
@@ -45,15 +44,11 @@ def _dvc(repo: Path, *args: str, check: bool = True) -> subprocess.CompletedProc
 
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
-    repo = copy_project(tmp_path_factory.mktemp("dag") / "repo")
-    shutil.copytree(ROOT / "robo", repo / "robo", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(ROOT / ".dvc", repo / ".dvc", ignore=shutil.ignore_patterns("tmp", "cache"))
+    """A git clone of the project, shrunk through parameters only, after `dvc repro`."""
+    repo = clone_project(tmp_path_factory.mktemp("dag") / "repo")
     out = robo("compose", *TINY, cwd=repo)
     assert out.returncode == 0, out.stderr
-    env = {**_env(), "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
-           "GIT_COMMITTER_EMAIL": "t@t"}
-    for cmd in (["git", "init", "-q"], ["git", "add", "-A"], ["git", "commit", "-qm", "tiny"]):
-        subprocess.run(cmd, cwd=repo, env=env, check=True, capture_output=True)
+    git(repo, "commit", "-qam", "tiny settings")
     _dvc(repo, "repro")
     return repo
 
@@ -72,7 +67,14 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
         ckpt = repo / paths["checkpoints"] / policy
         assert {"config.json", "model.safetensors", "stats.safetensors"} <= {p.name for p in ckpt.iterdir()}
         metrics = json.loads((repo / paths["evaluations"] / policy / "metrics.json").read_text())
-        assert metrics["episodes"] == 2 and 0.0 <= metrics["success_rate"] <= 1.0
+        episodes = [json.loads(line) for line in
+                    (repo / paths["evaluations"] / policy / "episodes.jsonl").read_text().splitlines()]
+        # the metrics are the episodes' own: the seeds eval.seed + i, their successes and lengths
+        assert [e["seed"] for e in episodes] == [params["eval"]["seed"] + i for i in range(2)]
+        assert metrics["episodes"] == 2 and metrics["policy"] == policy
+        assert metrics["success_rate"] == sum(e["success"] for e in episodes) / 2
+        assert metrics["mean_length"] == sum(e["length"] for e in episodes) / 2
+        assert all(1 <= e["length"] <= 120 and e["chunk_latency_ms"] for e in episodes)
         assert metrics["success_ci_low"] <= metrics["success_rate"] <= metrics["success_ci_high"]
         assert list((repo / paths["evaluations"] / policy / "rollouts").glob("*.mp4"))
         assert (repo / paths["evaluations"] / policy / "overlay.png").stat().st_size > 10_000
