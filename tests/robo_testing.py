@@ -26,7 +26,8 @@ TINY = {
 
 def tiny_policy(name: str, **values):
     """Policy `name` from conf/ at a size that trains in seconds on one core."""
-    return preset("policy", name, **{**TINY[name], "vision": TINY_VISION, **values})
+    vision = {**TINY_VISION, **values.pop("vision", {})}
+    return preset("policy", name, **{**TINY[name], "vision": vision, **values})
 
 
 def vision(**values):

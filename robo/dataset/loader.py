@@ -176,6 +176,8 @@ class WindowedDataset(torch.utils.data.Dataset):
         self.delta = delta_indices(delta_timestamps or {}, self.fps, tolerance_s, self.meta.features)
         self.columns = load_columns(self.meta)
         n = self.meta.total_frames
+        # meta.total_frames sums the episodes on every call: far too slow for each item
+        self._len = n if self._items is None else len(self._items)
         self._start = np.zeros(n, np.int64)
         self._end = np.zeros(n, np.int64)
         for e in self.meta.episodes:
@@ -199,6 +201,7 @@ class WindowedDataset(torch.utils.data.Dataset):
         self._tasks = self.meta.tasks
         # One (n, 4) table: a sample's four ints come out in one indexing and one tolist.
         self._ids = np.stack([self.columns[k] for k in INDEX_KEYS], 1).astype(np.int64)
+        self._timestamps = self.columns["timestamp"]
         tables: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._fields: list[Field] = []
         for key, offs in self.delta.items():
@@ -212,13 +215,13 @@ class WindowedDataset(torch.utils.data.Dataset):
         self._fields += [Field(k, Kind.IMAGE, self.frames[k]) for k in self.video_keys if k not in self.delta]
 
     def __len__(self) -> int:
-        return self.meta.total_frames if self._items is None else len(self._items)
+        return self._len
 
     @property
     def cache_bytes(self) -> int:
         return int(sum(a.nbytes for a in self.frames.values()))
 
-    def _clamp(self, rows, offs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _clamp(self, rows: int | np.ndarray, offs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Window indices of global `rows` (an int or an array), clamped to their episodes, and
         the pad mask."""
         q = np.asarray(rows)[..., None] + offs
@@ -231,27 +234,27 @@ class WindowedDataset(torch.utils.data.Dataset):
         without it. The arrays by key are never views of the dataset's own arrays."""
         one = type(rows) is int  # basic indexing: the cheapest for one sample, but it gives views
         out: dict[str, np.ndarray] = {}
-        for f in self._fields:
-            if f.offsets is None:
-                x = f.data[rows]
-                if one and f.kind is not Kind.IMAGE:
+        for key, kind, data, offsets, pad_key, table in self._fields:
+            if offsets is None:
+                x = data[rows]
+                if one and kind is not Kind.IMAGE:
                     x = x.copy()
             else:
-                if f.table is None:
-                    q, pad = self._clamp(rows, f.offsets)
+                if table is None:
+                    q, pad = self._clamp(rows, offsets)
                 else:
-                    q, pad = f.table[0][rows], f.table[1][rows]
+                    q, pad = table[0][rows], table[1][rows]
                     if one:
                         pad = pad.copy()
-                out[f.pad_key] = pad
+                out[pad_key] = pad
                 # take: several times cheaper than fancy indexing on small windows
-                x = f.data.take(q, 0)
-            if f.kind is Kind.IMAGE:
+                x = data.take(q, 0)
+            if kind is Kind.IMAGE:
                 # numpy, not torch: torch's multi-threaded conversion of small tensors is slow
                 # on a busy machine.
                 x = np.multiply(x, np.float32(1.0 / 255.0), out=np.empty(x.shape, np.float32))
-            out[f.key] = x
-        return out, self._ids[rows], self.columns["timestamp"][rows]
+            out[key] = x
+        return out, self._ids[rows], self._timestamps[rows]
 
     def _rows(self, indices) -> np.ndarray:
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
@@ -298,7 +301,7 @@ class WindowedDataset(torch.utils.data.Dataset):
             for key in self.video_keys:
                 item[key] = self.image_transform(item[key])
         item.update(zip(INDEX_KEYS, ids.tolist()))
-        item["timestamp"] = ts.item()
+        item["timestamp"] = float(ts)
         item["task"] = self._tasks[item["task_index"]]
         return item
 

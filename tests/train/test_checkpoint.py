@@ -49,23 +49,56 @@ def test_save_load_gives_identical_actions(trained, recorded, name):
     assert a.checkpoint_info["step"] == 6
 
 
-def test_ema_weights_are_served(trained):
+@pytest.mark.parametrize("name", ["diffusion", "flow"])
+def test_ema_weights_are_served(trained, name):
     from safetensors.torch import load_file
 
-    folder = trained["diffusion"]
+    folder = trained[name]
     served = load_file(str(folder / ckpt.MODEL))
     state = load_file(str(folder / ckpt.STATE))
-    key = next(k for k in served if k.endswith("final_out.weight"))
-    assert not torch.equal(served[key], state[f"model/{key}"])  # EMA differs from the raw weights
-    assert torch.equal(served[key], state[f"ema/{key}"])
+    floats = [k for k, v in served.items() if v.dtype.is_floating_point]
+    assert floats and all(torch.equal(served[k], state[f"ema/{k}"]) for k in floats)  # every float: the average
+    assert any(not torch.equal(served[k], state[f"model/{k}"]) for k in floats)  # which differs from the raw weights
+    loaded = ckpt.load_policy(folder).state_dict()
+    assert all(torch.equal(loaded[k], served[k]) for k in floats)
+
+
+PICKLE_OPCODES = {b"\x80", b"c", b"\x93", b"R", b"b", b"i", b"o"}  # PROTO, GLOBAL, STACK_GLOBAL, REDUCE, BUILD, INST, OBJ
+
+
+def _pickle_stream(data: bytes) -> bool:
+    """Whether `data` parses as a pickle that would import or call something (any protocol)."""
+    import pickletools
+
+    try:
+        return any(op.code.encode("latin-1") in PICKLE_OPCODES for op, _, _ in pickletools.genops(data))
+    except Exception:  # not a pickle at all
+        return False
 
 
 def test_checkpoint_never_pickles(trained):
+    """Every weight file parses as safetensors (header JSON + raw tensors), every other file as
+    JSON; none parses as a pickle of any protocol."""
+    from safetensors import safe_open
+
     for folder in trained.values():
         for path in folder.iterdir():
-            head = path.read_bytes()[:2]
-            assert head != b"\x80\x04" and head[:1] != b"\x80", path  # no pickle protocol header
-            assert path.suffix in (".json", ".safetensors")
+            data = path.read_bytes()
+            assert not _pickle_stream(data), path
+            if path.suffix == ".safetensors":
+                with safe_open(str(path), "pt") as f:
+                    assert list(f.keys())
+            else:
+                assert path.suffix == ".json"
+                json.loads(data)
+
+
+def test_the_pickle_scan_catches_every_protocol():
+    import pickle
+
+    for protocol in range(pickle.HIGHEST_PROTOCOL + 1):
+        assert _pickle_stream(pickle.dumps(torch.nn.Linear(2, 2), protocol=protocol)), protocol
+    assert not _pickle_stream(b'{"format": "robo"}')
 
 
 def test_missing_stats_or_weights_fail_with_the_file_name(trained, tmp_path):

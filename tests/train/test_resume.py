@@ -36,10 +36,11 @@ def test_warmup_then_cosine():
     assert lr_factor(100, 10, 100, 0.1) == pytest.approx(0.1)
 
 
-@pytest.mark.parametrize("name", ["diffusion", "act"])
+@pytest.mark.parametrize("name", ["bc", "act", "diffusion", "flow"])
 def test_resume_equivalence(name, recorded, tmp_path):
     fps, features, stats = read_meta(recorded)
-    cfg = tiny_policy(name)
+    # dropout and crops draw from the RNG too: its state must survive the resume
+    cfg = tiny_policy(name, **({"dropout": 0.1} if name in ("bc", "act") else {"vision": {"crop": [28, 28]}}))
     ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
     base = preset("train", steps=12, batch_size=4, warmup_steps=2, log_every=3, save_every=3, seed=5)
     kw = dict(features=features, stats=stats, fps=fps, show_progress=False)

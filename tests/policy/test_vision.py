@@ -1,0 +1,72 @@
+"""Image policies use their images: on a task where the right action depends only on where a
+square is in the camera image, each policy learns it; without the camera it cannot; blanking
+the camera changes the prediction."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from robo.policy import make_policy
+from robo_testing import tiny_policy
+
+SIZE = 32
+FEATS = {"observation.state": {"dtype": "float32", "shape": [2]}, "action": {"dtype": "float32", "shape": [1]},
+         "observation.images.top": {"dtype": "video", "shape": [SIZE, SIZE, 3]}}
+STATS = {"observation.state": {"mean": [0.0, 0.0], "std": [1.0, 1.0], "min": [-1.0, -1.0], "max": [1.0, 1.0]},
+         "action": {"mean": [0.0], "std": [0.5], "min": [-1.0], "max": [1.0]},
+         "observation.images.top": {k: torch.full((3, 1, 1), v).numpy() for k, v in
+                                    (("mean", 0.1), ("std", 0.3), ("min", 0.0), ("max", 1.0))}}
+
+
+def squares(x: torch.Tensor) -> torch.Tensor:
+    """(B, 3, H, W): a white 6-pixel square centred at horizontal position x in [0, 1]."""
+    cols = torch.arange(SIZE).float()
+    centre = 3 + x[:, None] * (SIZE - 7)
+    mask = ((cols[None] - centre).abs() <= 3).float()  # (B, W)
+    img = torch.zeros(len(x), 3, SIZE, SIZE)
+    img[:, :, 13:19, :] = mask[:, None, None, :]
+    return img
+
+
+def batch(cfg, x: torch.Tensor) -> dict:
+    b, t, h = len(x), cfg.n_obs_steps, len(cfg.action_delta_indices())
+    return {"observation.state": torch.zeros(b, t, 2),
+            "observation.images.top": squares(x)[:, None].expand(b, t, 3, SIZE, SIZE),
+            "action": (2 * x - 1)[:, None, None].expand(b, h, 1).clone(),
+            "action_is_pad": torch.zeros(b, h, dtype=torch.bool)}
+
+
+def train(name: str, cameras, steps: int):
+    torch.manual_seed(0)
+    cfg = tiny_policy(name, cameras=cameras, **({"down_dims": [32, 64], "time_embed_dim": 32} if name in
+                                                 ("diffusion", "flow") else {}))
+    policy = make_policy(cfg, FEATS, STATS)
+    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+    for _ in range(steps):
+        loss, _ = policy(batch(cfg, torch.rand(32)))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return cfg, policy
+
+
+def predict(policy, x: torch.Tensor, blank: bool = False) -> torch.Tensor:
+    images = torch.zeros(len(x), 3, SIZE, SIZE) if blank else squares(x)
+    obs = {"observation.state": torch.zeros(len(x), 2), "observation.images.top": images}
+    return policy.predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0, 0]
+
+
+@pytest.mark.parametrize("name", ["bc", "act", "diffusion", "flow"])
+def test_the_policy_reads_its_camera(name):
+    _, policy = train(name, None, 300)
+    x = torch.linspace(0.05, 0.95, 24)
+    err = (predict(policy, x) - (2 * x - 1)).abs().mean().item()
+    assert err < 0.2, f"{name}: mean error {err:.3f} with the camera"
+    # the same actions without any image: at best the mean, an error around 0.45
+    _, blind = train(name, [], 300)
+    blind_err = (predict(blind, x) - (2 * x - 1)).abs().mean().item()
+    assert blind_err > 0.35 and blind_err > 2 * err, (name, err, blind_err)
+    # blanking the camera moves the prediction
+    moved = (predict(policy, x) - predict(policy, x, blank=True)).abs().mean().item()
+    assert moved > 0.2, (name, moved)
