@@ -15,9 +15,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-import robo  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco loads)
+import robo  # noqa: F401  (sets MUJOCO_GL=egl before mujoco loads)
 
 
 def main() -> None:

@@ -19,9 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import robo  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco loads)
-from robo.env import render as rd  # noqa: E402
-
+import robo  # noqa: F401  (sets MUJOCO_GL=egl before mujoco loads)
+from robo.env import render as rd
 
 
 def ablations() -> dict[str, str]:

@@ -55,8 +55,9 @@ def main() -> None:
                         show_progress=False) for _ in range(args.runs)]
             sps = statistics.median(r["samples_per_s"] for r in runs)
             wait = statistics.median(r["data_wait_share"] for r in runs)
-            print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {1000 * options.batch_size / sps:>8.1f} "
-                  f"{100 * wait:>9.1f}%", flush=True)
+            step_ms = 1000 * options.batch_size / sps
+            print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {step_ms:>8.1f} {100 * wait:>9.1f}%",
+                  flush=True)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 from pathlib import Path
@@ -88,7 +87,7 @@ def _stage_command(name: str, stage):
             figures = stage.execute(config, root)
         except (typer.Exit, typer.Abort):
             raise
-        except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+        except BaseException as exc:
             _fail(exc)
         summary(f"robo {name}", figures)
 
@@ -158,7 +157,7 @@ def compose_command(
         _write_or_check(target, text, check, "is stale against conf/: run `robo compose` and commit it")
     except (typer.Exit, typer.Abort):
         raise
-    except BaseException as exc:  # noqa: BLE001
+    except BaseException as exc:
         _fail(exc)
 
 
@@ -178,7 +177,7 @@ def pipeline_command(
         _write_or_check(target, text, check, f"is out of date with dvc.yaml: run `robo pipeline {name}`")
     except (typer.Exit, typer.Abort):
         raise
-    except BaseException as exc:  # noqa: BLE001
+    except BaseException as exc:
         _fail(exc)
 
 

@@ -3,8 +3,8 @@
 Default store: a SQLite file at <project>/.robo/mlflow.db with artifacts in
 <project>/.robo/mlartifacts, so it works with no server. A queued `dvc exp run` works in a
 temporary copy of the project; DVC_ROOT names the real one, so its runs land in the same store.
-`tracking.uri` points at a server; `tracking.enabled=false` turns tracking off. The log_* functions are no-ops without an active run,
-so library code can call them unconditionally.
+`tracking.uri` points at a server; `tracking.enabled=false` turns tracking off. The log_*
+functions are no-ops without an active run, so library code can call them unconditionally.
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ import contextlib
 import hashlib
 import os
 import subprocess
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 

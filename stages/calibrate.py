@@ -10,7 +10,7 @@ from robo.stage import Stage
 
 stage = Stage(
     name="calibrate",
-    help="Calibrate the robot's motors (homing offsets, drive modes, ranges); writes paths.calibration/<robot.id>.json.",
+    help="Calibrate the robot's motors (homing offsets, drive modes, ranges) into paths.calibration/<robot.id>.json.",
     params=["env", "robot", "calibrate"],
     outputs=["calibration"],
     config=CalibrateConfig,

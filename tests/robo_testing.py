@@ -12,7 +12,8 @@ from robo.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 
-__all__ = ["ROOT", "clone_project", "config", "copy_project", "git", "preset", "robo", "robo_cmd", "run_stage", "tiny_policy", "TINY_VISION", "vision"]
+__all__ = ["ROOT", "TINY_VISION", "clone_project", "config", "copy_project", "git", "preset", "robo", "robo_cmd",
+           "run_stage", "tiny_policy", "vision"]
 
 TINY_VISION = {"channels": [8, 16], "keypoints": 8, "feature_dim": 16}
 TINY = {

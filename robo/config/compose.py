@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
 from omegaconf import DictConfig, OmegaConf
 
 from robo.errors import ConfigError

@@ -12,7 +12,6 @@ from typing import Any
 
 import yaml
 
-
 # Outputs only some tasks write: eval draws the top-view overlay for `obstacle` alone.
 TASK_OUTS = {"overlay.png": {"obstacle"}}
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 
-def param(doc: str, *, choices: tuple | None = None, min: float | None = None) -> Any:  # noqa: A002
+def param(doc: str, *, choices: tuple | None = None, min: float | None = None) -> Any:
     """A schema field: its meaning (shown by --help), optional allowed values or lower bound."""
     return field(metadata={"doc": doc, "choices": choices, "min": min})
 

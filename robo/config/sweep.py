@@ -71,7 +71,8 @@ class _Job:
         # sweeping process can report failed jobs whatever launcher ran them.
         from robo import atomic
 
-        atomic.write_json(Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json", {"overrides": overrides, "exit_code": code})
+        status = Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json"
+        atomic.write_json(status, {"overrides": overrides, "exit_code": code})
         return code
 
 
@@ -79,11 +80,9 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
              params: Path | None = None) -> int:
     """Validate every job's config first, then launch; return the exit code."""
     import hydra
-    from omegaconf import OmegaConf
 
     from robo.config.compose import compose, load_params
     from robo.config.validate import validate
-
     from stages import stages
 
     jobs = expand(overrides)

@@ -17,9 +17,9 @@ import pyarrow.parquet as pq
 
 from robo import atomic
 from robo.dataset import layout
-from robo.dataset.config import AnnotateConfig
 from robo.dataset import meta as mt
 from robo.dataset import statistics as st
+from robo.dataset.config import AnnotateConfig
 from robo.dataset.reader import DatasetMeta
 from robo.dataset.versions import write_version
 from robo.errors import RoboError

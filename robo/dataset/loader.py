@@ -14,7 +14,7 @@ import hashlib
 import json
 import os
 from collections.abc import Callable
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import NamedTuple
 
@@ -128,7 +128,7 @@ class FrameCache:
         return out
 
 
-class Kind(str, Enum):
+class Kind(StrEnum):
     """Where a field's values come from."""
     FLOAT = "float"  # a numeric feature: its float32 copy
     IMAGE = "image"  # a camera: its uint8 frame cache, scaled to float32 [0, 1]
@@ -274,7 +274,7 @@ class WindowedDataset(torch.utils.data.Dataset):
             for key in self.video_keys:
                 if len(out[key]):
                     out[key] = torch.stack([self.image_transform(x) for x in out[key]])
-        out.update(zip(INDEX_KEYS, map(torch.from_numpy, ids.T.copy())))
+        out.update(zip(INDEX_KEYS, map(torch.from_numpy, ids.T.copy()), strict=False))
         out["timestamp"] = torch.from_numpy(ts.astype(np.float32, copy=False))
         out["task"] = [self._tasks[t] for t in out["task_index"].tolist()]
         return out
@@ -300,7 +300,7 @@ class WindowedDataset(torch.utils.data.Dataset):
         if self.image_transform is not None:
             for key in self.video_keys:
                 item[key] = self.image_transform(item[key])
-        item.update(zip(INDEX_KEYS, ids.tolist()))
+        item.update(zip(INDEX_KEYS, ids.tolist(), strict=False))
         item["timestamp"] = float(ts)
         item["task"] = self._tasks[item["task_index"]]
         return item

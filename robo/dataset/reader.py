@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -75,7 +75,7 @@ def load_columns(meta: DatasetMeta, keys: list[str] | None = None) -> dict[str, 
             table = pq.read_table(f, columns=list(dict.fromkeys([*keys, "index"])))
         except FileNotFoundError:
             raise RoboError(f"{f}: data file missing") from None
-        except Exception as e:  # noqa: BLE001 - arrow raises many types for corrupt files
+        except Exception as e:
             raise RoboError(f"{f}: unreadable parquet ({e})") from None
         for k in keys:
             parts[k].append(layout.column_numpy(table.column(k), meta.features.get(k)))

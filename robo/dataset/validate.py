@@ -13,9 +13,9 @@ import pyarrow.parquet as pq
 
 from robo import atomic
 from robo.dataset import layout
-from robo.dataset.config import ValidateConfig
 from robo.dataset import meta as mt
 from robo.dataset import statistics as st
+from robo.dataset.config import ValidateConfig
 from robo.env.config import TaskConfig
 from robo.errors import RoboError
 
@@ -176,7 +176,7 @@ def _check_data(rep, root, info, episodes, tasks, tol, calibration) -> dict:
             continue
         try:
             table = pq.read_table(path)
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             rep.error("data", f"{rel}: unreadable parquet ({str(e).splitlines()[0]})")
             continue
         schema_ok = True

@@ -11,9 +11,9 @@ import numpy as np
 # SVT-AV1 prints a banner per encoder on stderr; keep only its errors.
 os.environ.setdefault("SVT_LOG", "1")
 
-import av  # noqa: E402
+import av
 
-from robo.errors import RoboError  # noqa: E402
+from robo.errors import RoboError
 
 CODECS = ("libsvtav1", "h264", "libx264")
 

@@ -39,7 +39,7 @@ MB = 1024 * 1024
 class _Encoder(threading.Thread):
     """Background thread: encodes queued frames per camera and histograms them for stats."""
 
-    def __init__(self, writer: "DatasetWriter", maxsize: int):
+    def __init__(self, writer: DatasetWriter, maxsize: int):
         super().__init__(name="robo-video-encoder", daemon=True)
         self.w = writer
         self.q: queue.Queue = queue.Queue(maxsize=maxsize)
@@ -67,7 +67,7 @@ class _Encoder(threading.Thread):
                         e.close()
                         e.path.unlink(missing_ok=True)
                     self.encoders, self.hist = {}, {}
-            except BaseException as e:  # noqa: BLE001 - reported to the caller's thread
+            except BaseException as e:
                 self.error = e
             finally:
                 if kind in ("end", "discard"):
@@ -120,7 +120,7 @@ class DatasetWriter:
                video_codec: str = "libsvtav1", crf: int = 30, gop: int = 2,
                data_files_size_in_mb: float = layout.DATA_FILES_SIZE_MB,
                video_files_size_in_mb: float = layout.VIDEO_FILES_SIZE_MB,
-               queue_frames: int = 64) -> "DatasetWriter":
+               queue_frames: int = 64) -> DatasetWriter:
         root = Path(root)
         if root.exists() and any(root.iterdir()):
             raise RoboError(f"{root}: exists and is not empty; delete it or resume with DatasetWriter.open")
@@ -138,7 +138,7 @@ class DatasetWriter:
         return cls(root, info, video_codec, crf, gop, queue_frames)
 
     @classmethod
-    def open(cls, root, queue_frames: int = 64) -> "DatasetWriter":
+    def open(cls, root, queue_frames: int = 64) -> DatasetWriter:
         """Resume: repair an interrupted save, then append after the committed episodes."""
         root = Path(root)
         info = layout.read_json(root / layout.INFO)
@@ -287,7 +287,7 @@ class DatasetWriter:
         })
         ep_stats = {k: st.array_stats(columns[k]) for k in layout.numeric_keys(self.features)}
         for key in self.video_keys:
-            path, frames = encoded[key]
+            _path, frames = encoded[key]
             if frames != n:
                 raise RoboError(f"episode {ep}: {key} encoded {frames} frames for {n} rows")
             ep_stats[key] = st.image_stats(encoded["_hist"][key], n)
@@ -319,7 +319,7 @@ class DatasetWriter:
             mt.write_tasks(self.root, tasks)
         row.update({"dataset_from_index": start, "dataset_to_index": start + n, layout.METADATA_COLUMN: meta_json})
         row.update(st.flatten_episode_stats(ep_stats))
-        rows = mt.write_episodes(self.root, self.episodes + [row], changed_from=ep)  # the commit point
+        rows = mt.write_episodes(self.root, [*self.episodes, row], changed_from=ep)  # the commit point
         self._fault("episodes", ep)
         mt.write_stats(self.root, mt.aggregate_stats(rows))
         self.info = mt.refresh_info(self.info, rows, len(tasks))
@@ -385,7 +385,7 @@ class DatasetWriter:
         self._closed = True
         shutil.rmtree(self.root / layout.STAGING, ignore_errors=True)
 
-    def __enter__(self) -> "DatasetWriter":
+    def __enter__(self) -> DatasetWriter:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
 from robo.dataset.features import image_key, video_feature
-from robo.errors import RoboError
 from robo.env.render import CameraRenderer
+from robo.errors import RoboError
 
 
 class MujocoTask(gym.Env):
@@ -20,7 +20,7 @@ class MujocoTask(gym.Env):
     failure)`, the joint list `joints` (action order) and `state_from_joints(q)`.
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"]}
     joints: tuple[str, ...] = ()
     robot_type: str = "sim"
 

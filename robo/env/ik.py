@@ -7,7 +7,6 @@ import math
 import mujoco
 import numpy as np
 
-
 _Y = [1, 2, 0]  # index permutations of a cross product
 _Z = [2, 0, 1]
 

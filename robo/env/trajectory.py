@@ -21,7 +21,7 @@ def catmull_rom(points: np.ndarray, per_segment: int = 64) -> np.ndarray:
         m1, m2 = (p2 - p0) / 2, (p3 - p1) / 2
         out.append((2 * u**3 - 3 * u**2 + 1) * p1 + (u**3 - 2 * u**2 + u) * m1
                    + (-2 * u**3 + 3 * u**2) * p2 + (u**3 - u**2) * m2)
-    return np.concatenate(out + [points[-1:]])
+    return np.concatenate([*out, points[-1:]])
 
 
 def along_path(path: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing as mp
 import os
 import shutil
-import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from robo import atomic, tracking
 from robo.console import progress
-from robo.errors import RoboError
 from robo.env.config import TaskConfig
+from robo.errors import RoboError
 from robo.eval.config import EvalConfig
 from robo.eval.metrics import summarize
 from robo.robot.config import RobotConfig
@@ -69,8 +70,8 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
             f"eval seeds {min(overlap)}..{max(overlap)} were used to record {dataset}: "
             "set eval.seed beyond the recording seeds"
         )
-    from robo.eval.checks import check_checkpoint, check_task
     from robo.env import make_env
+    from robo.eval.checks import check_checkpoint, check_task
 
     config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
     from robo.robot import make_robot

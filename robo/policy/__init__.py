@@ -10,7 +10,8 @@ shared parts live beside them: `base` (the Policy interface), `config`, `vision`
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from robo.registry import Registry
 

@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
-from robo.errors import RoboError
 from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS
+from robo.errors import RoboError
 from robo.policy.config import PolicyConfig, camera_keys
 from robo.policy.normalize import Normalizer
 

@@ -9,8 +9,9 @@ that into the loader's LeRobot-style `delta_timestamps`.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, Optional
+from typing import Any, Optional
 
 from robo.config.schema import Invalid, Schema, param
 from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS

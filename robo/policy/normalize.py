@@ -10,7 +10,8 @@ file, so a checkpoint without statistics fails loudly instead of running unnorma
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import torch

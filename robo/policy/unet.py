@@ -11,6 +11,7 @@ This is the reference model, used for training. Sampling runs a fast copy of it
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import torch
@@ -73,7 +74,7 @@ class ConditionalUnet1D(nn.Module):
         cond = time_embed_dim + global_cond_dim
         dims = [action_dim, *down_dims]
         self.down = nn.ModuleList()
-        for i, (cin, cout) in enumerate(zip(dims[:-1], dims[1:])):
+        for i, (cin, cout) in enumerate(itertools.pairwise(dims)):
             last = i == len(down_dims) - 1
             self.down.append(nn.ModuleList([
                 ResBlock(cin, cout, cond, kernel, groups), ResBlock(cout, cout, cond, kernel, groups),
@@ -82,7 +83,7 @@ class ConditionalUnet1D(nn.Module):
         mid = down_dims[-1]
         self.mid = nn.ModuleList([ResBlock(mid, mid, cond, kernel, groups) for _ in range(2)])
         self.up = nn.ModuleList()
-        pairs = list(zip(dims[1:-1], dims[2:]))[::-1]
+        pairs = list(itertools.pairwise(dims))[::-1]
         for cout, cin in pairs:  # every up level upsamples; the first level's skip is unused
             self.up.append(nn.ModuleList([
                 ResBlock(2 * cin, cout, cond, kernel, groups), ResBlock(cout, cout, cond, kernel, groups),

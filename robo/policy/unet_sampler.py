@@ -149,7 +149,7 @@ class FastUNet:
         cond = F.mish(torch.cat([emb, global_cond.repeat(k, 1)], -1))
         films = torch.addmm(self.film_bias, cond, self.film_weight).view(k, b, 1, -1)
         steps = [step.split(self.film_sizes, -1) for step in films.unbind(0)]
-        return [list(zip(parts[0::2], parts[1::2])) for parts in steps]
+        return [list(zip(parts[0::2], parts[1::2], strict=False)) for parts in steps]
 
     def _buffer(self, key, rows: int, c: int, like: torch.Tensor) -> torch.Tensor:
         buf = self._buffers.get((key, rows))

@@ -47,7 +47,7 @@ class Robot(ABC):
     @abstractmethod
     def disconnect(self) -> None: ...
 
-    def __enter__(self) -> "Robot":
+    def __enter__(self) -> Robot:
         self.connect()
         return self
 

@@ -20,8 +20,9 @@ import hashlib
 import json
 import os
 import shutil
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import torch
@@ -317,7 +318,8 @@ def load_training_state(directory: str | Path, keep: int = 2) -> tuple[dict[str,
 
 def check_features(checkpoint_features: Mapping[str, Any], features: Mapping[str, Any], keys=None) -> None:
     """Raise a RoboError naming the first feature whose presence or shape differs (e.g. env vs policy)."""
-    keys = keys if keys is not None else [k for k in checkpoint_features if k.startswith("observation.") or k == "action"]
+    if keys is None:
+        keys = [k for k in checkpoint_features if k.startswith("observation.") or k == "action"]
     for key in keys:
         if key not in features:
             raise RoboError(f"the checkpoint's policy reads '{key}' but the task has no such feature "

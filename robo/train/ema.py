@@ -6,7 +6,7 @@ starts at the weights and early, poor iterates fade quickly.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import torch
 from torch import nn

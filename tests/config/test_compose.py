@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 import yaml
 from omegaconf import OmegaConf
-
+from omegaconf.errors import ConfigKeyError, ReadonlyConfigError
 from robo_testing import robo
+
 from robo.config.compose import compose, load_params
 from robo.config.validate import validate
 from robo.errors import ConfigError
@@ -98,9 +99,9 @@ def test_stage_view_hides_undeclared_nodes(project: Path) -> None:
     stage = Stage("probe", "probe", params=["train"])
     view = stage.view(cfg)
     assert view.train.steps == cfg.train.steps and view.paths.dataset == cfg.paths.dataset
-    with pytest.raises(Exception):
+    with pytest.raises(ConfigKeyError):
         _ = view.policy
-    with pytest.raises(Exception):
+    with pytest.raises(ReadonlyConfigError):
         view.train.steps = 1  # read-only: a stage cannot change its own parameters
 
 

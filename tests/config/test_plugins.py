@@ -7,13 +7,13 @@ import shutil
 
 import pytest
 import torch
+from robo_testing import ROOT
 
 from robo.config import compose, typed, validate
 from robo.config.schema import param
 from robo.policy import POLICIES
 from robo.policy.bc import BCConfig
 from robo.policy.bc.model import BCPolicy
-from robo_testing import ROOT
 
 
 @dataclasses.dataclass
@@ -38,7 +38,8 @@ def damped(tmp_path):
     POLICIES.register("damped", DampedConfig)
     project = tmp_path / "project"
     shutil.copytree(ROOT / "conf", project / "conf")
-    (project / "conf" / "policy" / "damped.yaml").write_text("defaults:\n  - bc\n  - _self_\n\nname: damped\ndamping: 0.5\n")
+    yaml = "defaults:\n  - bc\n  - _self_\n\nname: damped\ndamping: 0.5\n"
+    (project / "conf" / "policy" / "damped.yaml").write_text(yaml)
     yield project
     POLICIES.unregister("damped")
 

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
+from robo_testing import ROOT, robo
 
 from robo.config import compose, validate
 from robo.config.schema import KINDS, Schema, all_schemas, defaults_of, drift, node_schema, param, stage_schemas
 from robo.config.validate import check_node
 from robo.errors import ConfigError
-from robo_testing import ROOT, robo
 
 
 def conf_options() -> list[tuple[str, str]]:

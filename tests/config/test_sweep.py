@@ -70,7 +70,7 @@ def test_sweep_outputs_come_from_the_params_file(project: Path, tmp_path: Path) 
     data["paths"]["report"] = "other/report"
     params = project / "other.yaml"
     params.write_text(yaml.safe_dump(data))
-    for i, policy in enumerate(["bc", "flow"]):
+    for _i, policy in enumerate(["bc", "flow"]):
         d = project / "other" / "eval" / policy
         d.mkdir(parents=True)
         (d / "metrics.json").write_text(json.dumps({

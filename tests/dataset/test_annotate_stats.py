@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from robo_testing import preset
 
 from robo.dataset import layout
 from robo.dataset.annotate import annotate
-from robo.dataset.stats import stats
 from robo.dataset.reader import LeRobotDataset
 from robo.dataset.statistics import StreamingStats
+from robo.dataset.stats import stats
 from robo.dataset.validate import validate_dataset
 from robo.errors import ConfigError, RoboError
-from robo_testing import preset
 
 TOP = layout.video_path("observation.images.top", 0, 0)
 

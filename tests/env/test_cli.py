@@ -8,7 +8,6 @@ import subprocess
 import time
 
 import pytest
-
 from robo_testing import ROOT, copy_project, robo_cmd
 from robo_testing import robo as run_robo
 
@@ -57,7 +56,7 @@ def test_sigkill_mid_record_keeps_the_saved_episodes(proj):
         while time.time() < deadline and proc.poll() is None:
             try:
                 saved = len(mt.read_episodes(root)) if (root / "meta/info.json").exists() else 0
-            except Exception:  # noqa: BLE001 - reading while a save is being committed
+            except Exception:
                 saved = 0
             if saved >= 2:
                 time.sleep(0.7)  # into the next episode
@@ -95,12 +94,12 @@ def test_ctrl_c_saves_finished_episodes_and_exits_cleanly(proj):
             try:
                 if (root / "meta/info.json").exists() and len(mt.read_episodes(root)) >= 1:
                     break
-            except Exception:  # noqa: BLE001 - reading while a save is being committed
+            except Exception:
                 pass
             time.sleep(0.2)
         time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        _out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from robo.errors import RoboError
 from robo_testing import config as make_cfg
 from robo_testing import run_stage
+
+from robo.errors import RoboError
 
 
 def calibrated(tmp_path, *over):
@@ -18,8 +18,8 @@ def calibrated(tmp_path, *over):
 
 def check_valid(cfg, root=None):
     from robo.dataset.validate import load_calibration, validate_dataset
-    from robo.robot.sim.robot import motor_specs
     from robo.env import make_env
+    from robo.robot.sim.robot import motor_specs
 
     env = make_env(cfg.env)
     specs = {s.name: (s.mid, s.ticks_per_unit) for s in motor_specs(env)}
@@ -82,7 +82,7 @@ def test_failed_takes_are_discarded_and_re_recorded(tmp_path, quiet):
 
 
 def test_replay_reproduces_the_recorded_episodes(tmp_path, quiet):
-    from robo.dataset.reader import load_columns, DatasetMeta
+    from robo.dataset.reader import DatasetMeta, load_columns
 
     cfg = calibrated(tmp_path, "env=obstacle", "record.episodes=2", "record.seed=7")
     run_stage("record", cfg)

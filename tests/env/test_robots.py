@@ -6,12 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from robo_testing import preset
 
+from robo.env import make_env
 from robo.errors import RoboError
 from robo.robot import make_robot
 from robo.robot.motors import HALF_TURN, unit_parameters
-from robo.env import make_env
-from robo_testing import preset
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from robo_testing import preset
 
 from robo.env import make_env
-from robo_testing import preset
 
 
 def rollout(env, seed: int, expert=None, plan=None):
@@ -143,8 +143,8 @@ def test_same_seed_same_episode_including_images(name):
     sa, aa, ia, _, ma = rollout(env_a, 11)
     sb, ab, ib, _, mb = rollout(env_b, 11)
     assert np.array_equal(sa, sb) and np.array_equal(aa, ab) and ma == mb
-    assert all(np.array_equal(x, y) for fa, fb in zip(ia, ib) for x, y in zip(fa, fb))
-    sc, ac, *_ = rollout(env_a, 12)
+    assert all(np.array_equal(x, y) for fa, fb in zip(ia, ib, strict=False) for x, y in zip(fa, fb, strict=False))
+    sc, _ac, *_ = rollout(env_a, 12)
     assert not (sc.shape == sa.shape and np.array_equal(sc, sa))
     env_a.close()
     env_b.close()

@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 import pytest
+from robo_testing import config, preset, run_stage, tiny_policy
 
 from robo.errors import RoboError
-from robo_testing import config, preset, run_stage, tiny_policy
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_eval_refuses_seeds_that_recorded_the_training_data(trained):
 
 
 def test_eval_refuses_an_uncalibrated_robot(trained):
-    tmp, cfg = trained
+    tmp, _cfg = trained
     from robo.config import compose, validate
 
     other = validate(compose([f"paths.calibration={tmp / 'cal'}", "robot.id=never_calibrated", "env=obstacle",

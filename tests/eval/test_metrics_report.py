@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from robo_testing import preset
 
+from robo.errors import RoboError
 from robo.eval.metrics import summarize, wilson_interval
 from robo.eval.report import report
-from robo.errors import RoboError
 
 
 def test_wilson_interval_known_values_and_edges() -> None:

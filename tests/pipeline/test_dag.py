@@ -11,7 +11,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from robo_testing import clone_project, git, robo
 
 TINY = [

@@ -7,10 +7,10 @@ import math
 import pytest
 import torch
 import torch.nn.functional as F
+from robo_testing import vision
 from safetensors.torch import save_file
 
 from robo.errors import RoboError
-from robo_testing import vision
 from robo.policy.noise import DDPMSchedule, flow_times, make_betas
 from robo.policy.unet import ConditionalUnet1D
 from robo.policy.unet_sampler import FastUNet, _Conv
@@ -25,7 +25,8 @@ def test_spatial_softmax_finds_the_bright_spot():
     x = torch.zeros(1, 1, 9, 9)
     x[0, 0, 2, 6] = 1.0  # row 2 (y), column 6 (x)
     kp = pool(x)[0]
-    assert kp.tolist() == pytest.approx([torch.linspace(-1, 1, 9)[6].item(), torch.linspace(-1, 1, 9)[2].item()], abs=1e-3)
+    grid = torch.linspace(-1, 1, 9)
+    assert kp.tolist() == pytest.approx([grid[6].item(), grid[2].item()], abs=1e-3)
 
 
 def test_resnet18_layout_names():
@@ -122,7 +123,7 @@ def test_fast_sampler_matches_reference(down_dims, kernel, b):
         again = fast.denoise(x, steps[0])  # the reused buffers keep no state between calls
     with torch.no_grad():
         refs = [net(x, t.expand(b), g) for t in times]
-    for out, ref in zip(outs, refs):
+    for out, ref in zip(outs, refs, strict=False):
         assert out.shape == (b, 8, 3) and torch.allclose(out, ref, atol=1e-5)
     assert torch.equal(again, outs[0])
 def test_squared_cosine_schedule_and_ddim_plan():

@@ -8,11 +8,11 @@ import torch
 from policy_helpers import NAMES, table_stats
 from robo_testing import tiny_policy
 
+from robo.dataset.synthetic import features as synthetic_features
 from robo.errors import RoboError
 from robo.policy import POLICIES, make_policy
 from robo.policy.base import observation_to_batch
 from robo.policy.normalize import Normalizer
-from robo.dataset.synthetic import features as synthetic_features
 
 FEATS = synthetic_features(cameras=("top",), size=32, dim=4, action_dim=3)
 
@@ -162,5 +162,6 @@ def test_observation_from_env_layout():
     assert batch["observation.images.top"].max() == 1.0 and batch["task"] == ["go"]
     policy = make_policy(tiny_policy("bc"), FEATS, table_stats(FEATS))
     # uint8 HWC frames straight from an env are accepted too
-    raw = {"observation.state": torch.ones(1, 4), "observation.images.top": torch.from_numpy(obs["observation.images.top"])[None]}
+    raw = {"observation.state": torch.ones(1, 4),
+           "observation.images.top": torch.from_numpy(obs["observation.images.top"])[None]}
     assert torch.allclose(policy.predict_action_chunk(raw), policy.predict_action_chunk(batch))

@@ -5,19 +5,19 @@ from __future__ import annotations
 import pytest
 import torch
 from policy_helpers import NAMES
-from robo_testing import tiny_policy
+from robo_testing import preset, tiny_policy
 
-from robo.policy import make_policy
-from robo_testing import preset
-from robo.train.data import read_meta, windowed_dataset
 from robo.dataset.synthetic import make_dataset
+from robo.policy import make_policy
+from robo.train.data import read_meta, windowed_dataset
 from robo.train.trainer import fit
 
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """6 episodes x 40 frames, state + one 32x32 camera, written through the real DatasetWriter."""
-    return make_dataset(tmp_path_factory.mktemp("rec") / "ds", episodes=6, frames=40, cameras=("top",), dim=4, action_dim=2, codec="h264", motion="bimodal")
+    return make_dataset(tmp_path_factory.mktemp("rec") / "ds", episodes=6, frames=40,
+                        cameras=("top",), dim=4, action_dim=2, codec="h264", motion="bimodal")
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import pytest
 import torch
+from robo_testing import tiny_policy
 
 from robo.policy import make_policy
-from robo_testing import tiny_policy
 
 SIZE = 32
 FEATS = {"observation.state": {"dtype": "float32", "shape": [2]}, "action": {"dtype": "float32", "shape": [1]},

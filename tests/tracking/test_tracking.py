@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 from omegaconf import OmegaConf
-
 from robo_testing import copy_project, robo
+
 from robo import tracking
 from robo.config.compose import compose, write_params
 from robo.config.validate import validate

@@ -6,11 +6,10 @@ import json
 
 import pytest
 import torch
-from robo_testing import tiny_policy
+from robo_testing import preset, tiny_policy
 
 from robo.errors import RoboError
 from robo.train import checkpoint as ckpt
-from robo_testing import preset
 from robo.train.data import read_meta, windowed_dataset
 from robo.train.trainer import fit
 
@@ -63,7 +62,8 @@ def test_ema_weights_are_served(trained, name):
     assert all(torch.equal(loaded[k], served[k]) for k in floats)
 
 
-PICKLE_OPCODES = {b"\x80", b"c", b"\x93", b"R", b"b", b"i", b"o"}  # PROTO, GLOBAL, STACK_GLOBAL, REDUCE, BUILD, INST, OBJ
+# PROTO, GLOBAL, STACK_GLOBAL, REDUCE, BUILD, INST, OBJ: what a pickle that imports or calls uses
+PICKLE_OPCODES = {b"\x80", b"c", b"\x93", b"R", b"b", b"i", b"o"}
 
 
 def _pickle_stream(data: bytes) -> bool:

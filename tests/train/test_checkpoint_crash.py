@@ -26,12 +26,14 @@ SAVE = textwrap.dedent("""
         for p in policy.parameters():
             p.fill_(float(sys.argv[2]))
     save_checkpoint(sys.argv[1], policy, stats=stats, fps=30, step=int(sys.argv[2]),
-                    training_state={"x": torch.zeros(3)}, training_meta={"step": int(sys.argv[2])}, keep=int(sys.argv[3]))
+                    training_state={"x": torch.zeros(3)}, training_meta={"step": int(sys.argv[2])},
+                    keep=int(sys.argv[3]))
 """)
 
 
 def save(directory: Path, step: int, keep: int = 2, crash: str | None = None) -> int:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[1]), os.environ.get("PYTHONPATH", "")])}
+    path = os.pathsep.join([str(Path(__file__).parents[1]), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "PYTHONPATH": path}
     if crash:
         env["ROBO_CHECKPOINT_CRASH_AFTER"] = crash
     return subprocess.run([sys.executable, "-c", SAVE, str(directory), str(step), str(keep)], env=env).returncode
@@ -80,9 +82,9 @@ def test_a_torn_file_is_not_a_checkpoint(tmp_path):
 
 def test_every_file_and_folder_of_a_save_is_fsynced(tmp_path, monkeypatch):
     import torch
+    from robo_testing import tiny_policy
 
     from robo import atomic
-    from robo_testing import tiny_policy
 
     synced: list[str] = []
     real = atomic.fsync_file

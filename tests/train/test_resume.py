@@ -5,11 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from robo_testing import tiny_policy
+from robo_testing import preset, tiny_policy
 from safetensors.torch import load_file
 
 from robo.errors import RoboError
-from robo_testing import preset
 from robo.train.data import ResumableSampler, read_meta, windowed_dataset
 from robo.train.trainer import fit, lr_factor
 
@@ -25,7 +24,7 @@ def test_sampler_stream_is_a_function_of_seed_and_step():
     # two ranks share each step's samples: disjoint halves of the one-process batch of 8
     one = ResumableSampler(10, 8, seed=3, start_step=0, end_step=6)
     ranks = [ResumableSampler(10, 4, seed=3, start_step=0, end_step=6, rank=r, world=2) for r in (0, 1)]
-    for a, b, both in zip(*ranks, one):
+    for a, b, both in zip(*ranks, one, strict=False):
         assert a + b == both
 
 

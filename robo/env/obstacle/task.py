@@ -139,7 +139,7 @@ class ObstacleEnv(MujocoTask):
         info["collision"] = bool(getattr(self, "collision", False))
         return info
 
-    def expert(self) -> "ObstacleExpert":
+    def expert(self) -> ObstacleExpert:
         return ObstacleExpert(self)
 
 

@@ -18,8 +18,8 @@ import numpy as np
 
 from robo.env.base import MujocoTask
 from robo.env.ik import SiteIK, rot_z
-from robo.env.trajectory import min_jerk
 from robo.env.render import visual_block
+from robo.env.trajectory import min_jerk
 
 ARM = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
 GRIP_OPEN = 0.032  # finger stroke when open (m, each side)
@@ -44,7 +44,8 @@ XML = """
     </default>
   </default>
   <worldbody>
-    <light pos="0.1 0 1.2" dir="0 0 -1" directional="true" castshadow="false" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
+    <light pos="0.1 0 1.2" dir="0 0 -1" directional="true" castshadow="false" diffuse="0.45 0.45 0.45"
+           specular="0 0 0"/>
     <geom name="table" class="solid" type="plane" size="0.5 0.5 0.5" rgba="0.8 0.78 0.74 1"/>
     <camera name="top" pos="0.13 -0.04 0.62" xyaxes="1 0 0 0 1 0" fovy="42"/>
     <body name="bin" pos="0.1 -0.16 0">
@@ -112,7 +113,7 @@ XML = """
 
 
 class PickPlaceEnv(MujocoTask):
-    joints = ARM + ("gripper",)
+    joints = (*ARM, "gripper")
     robot_type = "sim_so100"
 
     def build_xml(self, fast_visual: bool = True) -> str:
@@ -177,7 +178,7 @@ class PickPlaceEnv(MujocoTask):
         fell = p[2] < -0.05
         return success, fell
 
-    def expert(self) -> "PickPlaceExpert":
+    def expert(self) -> PickPlaceExpert:
         return PickPlaceExpert(self)
 
 

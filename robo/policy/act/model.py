@@ -15,7 +15,6 @@ from collections import deque
 import torch
 from torch import nn
 
-from robo.errors import RoboError
 from robo.policy.base import Policy
 
 
@@ -134,7 +133,8 @@ class ACTPolicy(Policy):
         window = self._push_obs(obs)
         self._chunks.append(self.predict_action_chunk(window, generator))
         # chunk predicted i steps ago proposes its i-th action; oldest first gets weight exp(0)
-        proposals = [chunk[:, age] for age, chunk in zip(range(len(self._chunks) - 1, -1, -1), self._chunks)]
+        ages = range(len(self._chunks) - 1, -1, -1)
+        proposals = [chunk[:, age] for age, chunk in zip(ages, self._chunks, strict=True)]
         weights = torch.exp(-self.config.temporal_ensemble_coeff * torch.arange(len(proposals), dtype=torch.float32))
         weights = (weights / weights.sum()).to(proposals[0].device)
-        return sum(w * p for w, p in zip(weights, proposals))
+        return sum(w * p for w, p in zip(weights, proposals, strict=False))

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import torch
 
-from robo.policy.unet_policy import UNetChunkPolicy
 from robo.policy.noise import flow_times
+from robo.policy.unet_policy import UNetChunkPolicy
 
 
 class FlowPolicy(UNetChunkPolicy):

@@ -18,8 +18,14 @@ from robo.errors import RoboError
 from robo.robot import calibration as calib
 from robo.robot.base import Robot
 from robo.robot.motors import (
-    HALF_TURN, MotorCalibration, MotorSpec, SimMotorBus, identity_calibration, ticks_to_values,
-    unit_parameters, values_to_ticks,
+    HALF_TURN,
+    MotorCalibration,
+    MotorSpec,
+    SimMotorBus,
+    identity_calibration,
+    ticks_to_values,
+    unit_parameters,
+    values_to_ticks,
 )
 
 PINION_RADIUS = 0.008  # m: the gripper servo drives its fingers through a rack and pinion
@@ -129,7 +135,7 @@ class SimRobot(Robot):
         contacts are off too (the arm is swept in the air, clear of the table).
         """
         self._check()
-        env, m, d = self.env, self.env.model, self.env.data
+        env, m = self.env, self.env.model
         self.bus.torque_enabled = False
         saved = m.opt.disableflags
         m.opt.disableflags = saved | mujoco.mjtDisableBit.mjDSBL_ACTUATION | mujoco.mjtDisableBit.mjDSBL_CONTACT
