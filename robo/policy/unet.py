@@ -83,7 +83,7 @@ class ConditionalUnet1D(nn.Module):
         mid = down_dims[-1]
         self.mid = nn.ModuleList([ResBlock(mid, mid, cond, kernel, groups) for _ in range(2)])
         self.up = nn.ModuleList()
-        pairs = list(itertools.pairwise(dims))[::-1]
+        pairs = list(itertools.pairwise(dims[1:]))[::-1]
         for cout, cin in pairs:  # every up level upsamples; the first level's skip is unused
             self.up.append(nn.ModuleList([
                 ResBlock(2 * cin, cout, cond, kernel, groups), ResBlock(cout, cout, cond, kernel, groups),

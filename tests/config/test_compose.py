@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 from omegaconf import OmegaConf
-from omegaconf.errors import ConfigKeyError, ReadonlyConfigError
+from omegaconf.errors import ConfigAttributeError, ReadonlyConfigError
 from robo_testing import robo
 
 from robo.config.compose import compose, load_params
@@ -99,7 +99,7 @@ def test_stage_view_hides_undeclared_nodes(project: Path) -> None:
     stage = Stage("probe", "probe", params=["train"])
     view = stage.view(cfg)
     assert view.train.steps == cfg.train.steps and view.paths.dataset == cfg.paths.dataset
-    with pytest.raises(ConfigKeyError):
+    with pytest.raises(ConfigAttributeError):
         _ = view.policy
     with pytest.raises(ReadonlyConfigError):
         view.train.steps = 1  # read-only: a stage cannot change its own parameters

@@ -1,0 +1,82 @@
+"""One writer per dataset or checkpoint folder: an OS lock held while a stage writes it.
+
+The lock is `fcntl.flock` on `.<name>.lock` beside the folder. Beside, not inside: datasets and
+checkpoints are replaced as whole folders (a new version, a checkpoint save), which would swap a
+lock inside away with the old folder. The file holds the holder's pid, host, command and start
+time, so a second writer fails at once with one line naming it. A holder that dies releases the
+lock with its file descriptor (the OS does it, SIGKILL included); the stale text left in the file
+is overwritten by the next holder. Readers never take the lock, so they never wait.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import socket
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from robo.errors import RoboError
+
+
+def lock_path(folder: str | Path) -> Path:
+    folder = Path(folder).absolute()
+    return folder.with_name(f".{folder.name}.lock")
+
+
+def _command() -> str:
+    """'robo record' for the CLI (run as `robo` or `python -m robo`), else the program and its first argument."""
+    args = sys.argv or ["python"]
+    name = Path(args[0]).name
+    if name in ("robo", "__main__.py") and len(args) > 1:
+        return f"robo {args[1]}"
+    return " ".join([name, *args[1:2]])
+
+
+def holder(folder: str | Path) -> dict | None:
+    """Who holds the lock of `folder` (what its lock file says), or None if nobody does."""
+    path = lock_path(folder)
+    if not path.exists():
+        return None
+    with open(path, "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            try:
+                return json.loads(f.read() or "{}")
+            except ValueError:
+                return {}
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return None
+
+
+@contextlib.contextmanager
+def writer_lock(folder: str | Path, what: str = "dataset") -> Iterator[Path]:
+    """Hold the exclusive writer lock of `folder` for the block; RoboError at once if it is held."""
+    path = lock_path(folder)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+            except ValueError:
+                info = {}
+            started = time.strftime("%H:%M:%S", time.localtime(info["started"])) if "started" in info else "?"
+            where = f" on {info['host']}" if info.get("host") and info["host"] != socket.gethostname() else ""
+            raise RoboError(f"{what} {folder} is being written by pid {info.get('pid', '?')}{where} "
+                            f"({info.get('command', 'another process')}), started {started}; wait for it to "
+                            "finish or stop it") from None
+        doc = {"pid": os.getpid(), "host": socket.gethostname(), "command": _command(), "started": time.time()}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps(doc).encode(), 0)
+        yield path
+    finally:
+        os.close(fd)  # releases the lock
