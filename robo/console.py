@@ -70,3 +70,10 @@ def error(message: str) -> None:
     from rich.markup import escape
 
     Console(stderr=True, highlight=False, soft_wrap=True).print(f"[bold red]error:[/] {escape(message)}")
+
+
+def warn(message: str) -> None:
+    """One line, yellow, on stderr (not wrapped, so logs and tests can grep it); silent under --quiet."""
+    from rich.markup import escape
+
+    console.print(f"[yellow]{escape(message)}[/]", soft_wrap=True)

@@ -55,28 +55,55 @@ def holder(folder: str | Path) -> dict | None:
     return None
 
 
+_held: dict[Path, list] = {}  # lock file -> [fd, depth]: a process may re-enter its own lock
+
+
 @contextlib.contextmanager
 def writer_lock(folder: str | Path, what: str = "dataset") -> Iterator[Path]:
-    """Hold the exclusive writer lock of `folder` for the block; RoboError at once if it is held."""
+    """Hold the exclusive writer lock of `folder` for the block; RoboError at once if another
+    process holds it. Re-entrant within a process (a stage and the writer it opens): the OS lock
+    goes when the last holder in the process lets go."""
+    path = acquire(folder, what)
+    try:
+        yield path
+    finally:
+        release(path)
+
+
+def acquire(folder: str | Path, what: str = "dataset") -> Path:
     path = lock_path(folder)
+    if path in _held:
+        _held[path][1] += 1
+        return path
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            try:
-                info = json.loads(os.pread(fd, 4096, 0) or b"{}")
-            except ValueError:
-                info = {}
-            started = time.strftime("%H:%M:%S", time.localtime(info["started"])) if "started" in info else "?"
-            where = f" on {info['host']}" if info.get("host") and info["host"] != socket.gethostname() else ""
-            raise RoboError(f"{what} {folder} is being written by pid {info.get('pid', '?')}{where} "
-                            f"({info.get('command', 'another process')}), started {started}; wait for it to "
-                            "finish or stop it") from None
-        doc = {"pid": os.getpid(), "host": socket.gethostname(), "command": _command(), "started": time.time()}
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, json.dumps(doc).encode(), 0)
-        yield path
-    finally:
-        os.close(fd)  # releases the lock
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        message = _busy(folder, what, fd)
+        os.close(fd)
+        raise RoboError(message) from None
+    doc = {"pid": os.getpid(), "host": socket.gethostname(), "command": _command(), "started": time.time()}
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, json.dumps(doc).encode(), 0)
+    _held[path] = [fd, 1]
+    return path
+
+
+def release(path: Path) -> None:
+    entry = _held[path]
+    entry[1] -= 1
+    if entry[1] == 0:
+        del _held[path]
+        os.close(entry[0])  # releases the OS lock
+
+
+def _busy(folder: str | Path, what: str, fd: int) -> str:
+    try:
+        info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+    except ValueError:
+        info = {}
+    started = time.strftime("%H:%M:%S", time.localtime(info["started"])) if "started" in info else "?"
+    where = f" on {info['host']}" if info.get("host") and info["host"] != socket.gethostname() else ""
+    return (f"{what} {folder} is being written by pid {info.get('pid', '?')}{where} "
+            f"({info.get('command', 'another process')}), started {started}; wait for it to finish or stop it")

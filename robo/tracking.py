@@ -19,6 +19,8 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from robo.errors import RoboError
+
 STORE_DIR = ".robo"
 _run: Any = None  # the active mlflow.ActiveRun
 
@@ -122,14 +124,19 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
 
     store = store_root(root)
     uri = tcfg.uri or store_uri(store)
-    if tcfg.uri is None:
-        (store / STORE_DIR).mkdir(parents=True, exist_ok=True)
-    mlflow.set_tracking_uri(uri)
-    if mlflow.get_experiment_by_name(tcfg.experiment) is None:
-        mlflow.create_experiment(
-            tcfg.experiment, artifact_location=artifact_root(store) if tcfg.uri is None else None
-        )
-    mlflow.set_experiment(tcfg.experiment)
+    global _required, _uri
+    _required, _uri = bool(tcfg.required), uri
+    try:
+        if tcfg.uri is None:
+            first_use(store, tcfg.experiment)
+        else:
+            _server_reachable(uri)
+        mlflow.set_tracking_uri(uri)
+        _retry(lambda: _experiment(mlflow, tcfg.experiment, artifact_root(store) if tcfg.uri is None else None))
+    except TrackingFailed as exc:
+        _give_up(exc, before_work=True)
+        yield None
+        return
     used = OmegaConf.masked_copy(cfg, [k for k in params if k in cfg])
     tags = {
         "robo.stage": stage,
@@ -144,13 +151,147 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
     if group:
         tags["robo.group"] = group
     name = os.environ.get("DVC_STAGE") or stage
-    with mlflow.start_run(run_name=name, tags=tags) as run:
-        _run = run
-        try:  # leaving the block with an exception marks the run FAILED
-            log_params(flatten(used))
-            yield run
+    try:
+        run = _retry(lambda: mlflow.start_run(run_name=name, tags=tags))
+    except TrackingFailed as exc:
+        _give_up(exc, before_work=True)
+        yield None
+        return
+    _run = run
+    status = "FAILED"
+    try:  # a stage that raises is marked FAILED
+        log_params(flatten(used))
+        yield run
+        status = "FINISHED"
+    finally:
+        _run = None
+        try:
+            _retry(lambda: mlflow.end_run(status))
+        except TrackingFailed as exc:
+            if status == "FINISHED":
+                _give_up(exc)
+
+
+class TrackingFailed(Exception):
+    """The tracking store did not answer after the retries."""
+
+
+_required = True
+_uri = ""
+_failure: Exception | None = None
+BUSY_TRIES = 8  # SQLite busy errors: retried with a doubling wait, 0.05 s .. 6.4 s (12.7 s in all)
+FIRST_USE_WAIT_S = 120.0
+
+
+def _retry(call):
+    """`call()`, retried while the store reports it is busy or unreachable; TrackingFailed after."""
+    import time
+
+    delay = 0.05
+    for attempt in range(BUSY_TRIES):
+        try:
+            return call()
+        except Exception as exc:
+            text = f"{type(exc).__name__}: {exc}"
+            transient = any(s in text for s in ("database is locked", "database table is locked", "busy",
+                                                "Connection", "Max retries", "timed out", "503", "502"))
+            if not transient or attempt == BUSY_TRIES - 1:
+                raise TrackingFailed(text.splitlines()[0][:300]) from exc
+            time.sleep(delay)
+            delay *= 2
+    raise AssertionError("unreachable")
+
+
+def _give_up(exc: TrackingFailed, before_work: bool = False) -> None:
+    """The store failed: stop logging. tracking.required: a one-line error naming the store, at
+    once before the stage works, else once its work is done (nothing it computed is lost);
+    otherwise a warning and the stage goes on untracked."""
+    global _run, _failure
+    _run = None
+    if _required and before_work:
+        raise RoboError(_failed_message(exc)) from None
+    _failure = _failure or exc
+    from robo.console import warn
+
+    warn(f"tracking store {_uri} failed ({exc}); going on without tracking")
+
+
+def _failed_message(exc: Exception) -> str:
+    return (f"tracking store {_uri} failed ({exc}); set tracking.required=false to go on without tracking, "
+            "or tracking.enabled=false")
+
+
+def _experiment(mlflow, name: str, artifact_location: str | None) -> None:
+    if mlflow.get_experiment_by_name(name) is None:
+        try:
+            mlflow.create_experiment(name, artifact_location=artifact_location)
+        except Exception:
+            if mlflow.get_experiment_by_name(name) is None:
+                raise
+    mlflow.set_experiment(name)
+
+
+def first_use(store: Path, experiment: str) -> None:
+    """Create and migrate the embedded store once, under a file lock, before any run logs:
+    MLflow's schema migration races itself when several stages start on a new project."""
+    import fcntl
+    import time
+
+    folder = store / STORE_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    marker = folder / "mlflow.ready"
+    if marker.exists():
+        return
+    with open(folder / "mlflow.lock", "a+") as lock:
+        deadline = time.monotonic() + FIRST_USE_WAIT_S
+        while True:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise TrackingFailed(f"waited {FIRST_USE_WAIT_S:.0f} s for another process to create "
+                                         f"{folder / 'mlflow.db'}") from None
+                time.sleep(0.1)
+        try:
+            if marker.exists():  # another process created it while this one waited
+                return
+            from mlflow.tracking import MlflowClient
+
+            uri = store_uri(store)
+            client = MlflowClient(uri)  # creating the client creates and migrates the database
+            if client.get_experiment_by_name(experiment) is None:
+                client.create_experiment(experiment, artifact_location=artifact_root(store))
+            from robo import atomic
+
+            atomic.write_text(marker, uri + "\n")
+        except TrackingFailed:
+            raise
+        except Exception as exc:
+            raise TrackingFailed(f"{type(exc).__name__}: {str(exc).splitlines()[0][:300]}") from exc
         finally:
-            _run = None
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _server_reachable(uri: str) -> None:
+    """Fail fast when a tracking server does not answer (MLflow's own client retries for minutes)."""
+    if not uri.startswith(("http://", "https://")):
+        return
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=5) as resp:
+            resp.read()
+    except (urllib.error.URLError, OSError, TimeoutError) as exc:
+        raise TrackingFailed(f"no tracking server answers at {uri} ({getattr(exc, 'reason', exc)})") from None
+
+
+def _logged(call) -> None:
+    try:
+        _retry(call)
+    except TrackingFailed as exc:
+        _give_up(exc)
 
 
 def active() -> bool:
@@ -164,7 +305,7 @@ def log_params(params: Mapping[str, Any]) -> None:
 
     items = [(k, "null" if v is None else str(v)[:6000]) for k, v in params.items()]
     for i in range(0, len(items), 100):  # the store takes batches of at most 100 params
-        mlflow.log_params(dict(items[i : i + 100]))
+        _logged(lambda batch=dict(items[i : i + 100]): mlflow.log_params(batch))
 
 
 def log_metrics(metrics: Mapping[str, Any], step: int | None = None) -> None:
@@ -174,7 +315,7 @@ def log_metrics(metrics: Mapping[str, Any], step: int | None = None) -> None:
 
     numeric = {k: float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numeric:
-        mlflow.log_metrics(numeric, step=step)
+        _logged(lambda: mlflow.log_metrics(numeric, step=step))
 
 
 def set_tags(tags: Mapping[str, Any]) -> None:
@@ -182,7 +323,7 @@ def set_tags(tags: Mapping[str, Any]) -> None:
         return
     import mlflow
 
-    mlflow.set_tags({k: str(v) for k, v in tags.items()})
+    _logged(lambda: mlflow.set_tags({k: str(v) for k, v in tags.items()}))
 
 
 def log_artifact(path: str | Path, artifact_path: str | None = None) -> None:
@@ -190,7 +331,7 @@ def log_artifact(path: str | Path, artifact_path: str | None = None) -> None:
         return
     import mlflow
 
-    mlflow.log_artifact(str(path), artifact_path=artifact_path)
+    _logged(lambda: mlflow.log_artifact(str(path), artifact_path=artifact_path))
 
 
 def log_artifacts(directory: str | Path, artifact_path: str | None = None) -> None:
@@ -198,4 +339,4 @@ def log_artifacts(directory: str | Path, artifact_path: str | None = None) -> No
         return
     import mlflow
 
-    mlflow.log_artifacts(str(directory), artifact_path=artifact_path)
+    _logged(lambda: mlflow.log_artifacts(str(directory), artifact_path=artifact_path))

@@ -3,3 +3,4 @@
 enabled: true
 uri: null
 experiment: robo
+required: true

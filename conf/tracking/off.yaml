@@ -1,3 +1,4 @@
 enabled: false
 uri: null
 experiment: robo
+required: true

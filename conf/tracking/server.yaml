@@ -2,3 +2,4 @@
 enabled: true
 uri: http://127.0.0.1:5000
 experiment: robo
+required: true

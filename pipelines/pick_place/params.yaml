@@ -91,6 +91,7 @@ tracking:
   enabled: true
   uri: null
   experiment: robo
+  required: true
 pipeline:
   policies:
   - bc
@@ -110,6 +111,7 @@ record:
   max_attempts: 5
   realtime: false
   video_codec: h264
+  max_file_mb: 2.0
 validate:
   dataset: data/pick_place/raw
   check_videos: true

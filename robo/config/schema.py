@@ -97,6 +97,8 @@ class TrackingConfig(Schema):
     enabled: bool = param("log every stage run to MLflow")
     uri: Optional[str] = param("MLflow tracking URI; null: the embedded SQLite store in <project>/.robo")
     experiment: str = param("MLflow experiment name")
+    required: bool = param("a store that fails after retries fails the stage (naming it, once the stage's work "
+                           "is done); false: warn and go on untracked")
 
 
 @dataclass

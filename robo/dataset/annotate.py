@@ -15,7 +15,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from robo import atomic
 from robo.dataset import layout
 from robo.dataset import meta as mt
 from robo.dataset import statistics as st
@@ -179,13 +178,12 @@ def annotate(src: str | Path, dst: str | Path, options: AnnotateConfig) -> dict:
     agg = mt.aggregate_stats(episodes)
     if "task_index" in agg:
         stats["task_index"] = agg["task_index"]
-    counts = write_version(meta, dst, episodes, tasks, meta.info, stats, rewrite_data=data_tables.get)
     summary = {"source": source, "episodes": meta.total_episodes, "episodes_changed": len(changes),
-            "tasks_before": len(meta.tasks), "tasks_after": len(tasks), "files_linked": counts["linked"],
-            "files_copied": counts["copied"], "files_rewritten": counts["rewritten"],
-            "changes": changes, "tasks": tasks}
-    # What changed, kept with the new version (LeRobot ignores extra files in meta/).
-    atomic.write_json(Path(dst) / REPORT, {k: summary[k] for k in sorted(summary)})
+            "tasks_before": len(meta.tasks), "tasks_after": len(tasks), "changes": changes, "tasks": tasks}
+    # what changed goes with the new version (LeRobot ignores extra files in meta/)
+    counts = write_version(meta, dst, episodes, tasks, meta.info, stats, rewrite_data=data_tables.get,
+                           extras={REPORT: {k: summary[k] for k in sorted(summary)}})
+    summary.update(files_linked=counts["linked"], files_copied=counts["copied"], files_rewritten=counts["rewritten"])
     return summary
 
 

@@ -19,6 +19,8 @@ class RecordConfig(Schema):
     realtime: bool = param("pace the loop to the wall clock (else as fast as the sim runs)")
     video_codec: str = param("camera videos: h264, or libsvtav1 (AV1, LeRobot's default)",
                              choices=("h264", "libx264", "libsvtav1"))
+    max_file_mb: float = param("data and video files grow to at most this while recording, so saving an "
+                               "episode costs the same however long the recording", min=0.1)
 
 
 @dataclass

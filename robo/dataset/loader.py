@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zlib
 from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
@@ -21,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from robo import atomic
 from robo.dataset import layout
 from robo.dataset.features import PAD_SUFFIX
 from robo.dataset.reader import DatasetMeta, load_columns
@@ -42,6 +44,7 @@ def prune_cache(folder: Path, keep: Path, max_bytes: int | None = None) -> None:
             break
         if p != keep:
             p.unlink(missing_ok=True)  # a process still mapping it keeps its pages
+            p.with_suffix(".json").unlink(missing_ok=True)
             total -= size
 
 
@@ -90,10 +93,9 @@ class FrameCache:
             sig.append(hashlib.sha256(np.ascontiguousarray(timestamps).tobytes()).hexdigest())
             digest = hashlib.sha256(json.dumps(sig).encode()).hexdigest()[:24]
             target = Path(cache_dir or default_cache_dir()) / f"{digest}-{key}.npy"
-            if target.exists():
-                arr = np.load(target, mmap_mode="r")
-                if arr.shape == (total, c, h, w):
-                    return arr
+            arr = _load_checked(target, (total, c, h, w))
+            if arr is not None:
+                return arr
         out = np.zeros((total, c, h, w), np.uint8) if in_memory else None
         if target is not None:
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -122,10 +124,42 @@ class FrameCache:
         if target is not None:
             out.flush()
             del out
-            os.replace(tmp, target)
+            # durable, then the manifest: a cache without its manifest (a crash before it) or
+            # whose bytes no longer match it (torn, truncated) is rebuilt, never read
+            atomic.commit(tmp, target)
+            atomic.write_json(target.with_suffix(".json"), {"shape": [total, c, h, w], "bytes": target.stat().st_size,
+                                                            "crc32": _crc32(target)})
             prune_cache(target.parent, keep=target)
             return np.load(target, mmap_mode="r")
         return out
+
+
+def _crc32(path: Path) -> str:
+    crc = 0
+    with open(path, "rb") as f:
+        while block := f.read(16 * 2**20):
+            crc = zlib.crc32(block, crc)
+    return f"{crc:08x}"
+
+
+def _load_checked(target: Path, shape: tuple[int, ...]) -> np.ndarray | None:
+    """The cached frames if the file is whole (its manifest's shape, size and CRC-32), else None."""
+    manifest = target.with_suffix(".json")
+    if not target.exists() or not manifest.exists():
+        return None
+    try:
+        doc = json.loads(manifest.read_text())
+        whole = (doc["shape"] == list(shape) and doc["bytes"] == target.stat().st_size
+                 and doc["crc32"] == _crc32(target))
+    except (OSError, ValueError, KeyError):
+        whole = False
+    if not whole:
+        from robo.console import warn
+
+        warn(f"frame cache {target.name} does not match its manifest (torn or stale); "
+                      "decoding again")
+        return None
+    return np.load(target, mmap_mode="r")
 
 
 class Kind(StrEnum):

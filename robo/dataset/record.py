@@ -51,7 +51,7 @@ def open_writer(root: Path, env, rc):
         if not info.is_file():
             raise RoboError(f"record.resume=true: no dataset at {root} (no meta/info.json); record "
                             "without resume first")
-        writer = DatasetWriter.open(root)
+        writer = DatasetWriter.open(root, max_file_mb=rc.max_file_mb)
         if writer.fps != env.fps or _shapes(writer.features) != _shapes(env.features):
             writer.close()
             raise RoboError(f"record.resume=true: {root} was recorded with other features or fps "
@@ -66,7 +66,7 @@ def open_writer(root: Path, env, rc):
                             "not deleting it")
         shutil.rmtree(root)
     return DatasetWriter.create(root, fps=env.fps, features=env.features, robot_type=env.robot_type,
-                                video_codec=str(rc.video_codec))
+                                video_codec=str(rc.video_codec), max_file_mb=rc.max_file_mb)
 
 
 def _shapes(features: dict) -> dict:
@@ -120,7 +120,10 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
                         "(paths.raw_dataset); record the replay into another folder, e.g. "
                         "paths.raw_dataset=data/replayed")
     source = make_teleop(teleop, task, int(rc.seed))
-    writer = open_writer(root, task, rc)
+    from robo.lock import writer_lock
+
+    with writer_lock(root, "dataset"):  # before overwrite deletes anything
+        writer = open_writer(root, task, rc)
     first = writer.num_episodes
     target = first + int(rc.episodes)
     instruction = str(env.task)
@@ -171,10 +174,10 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
         arm.disconnect()
         task.close()
     wall = time.perf_counter() - wall0
-    from robo.console import console
+    from robo.console import warn
 
     if interrupted:
-        console.print(f"[yellow]interrupted: kept {writer.num_episodes - first} new episodes in {root}[/]")
+        warn(f"interrupted: kept {writer.num_episodes - first} new episodes in {root}")
     return {
         "episodes": writer.num_episodes - first,
         "total_episodes": writer.num_episodes,

@@ -7,6 +7,7 @@ import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 
@@ -18,12 +19,22 @@ from robo.errors import RoboError
 
 
 def write_version(src: DatasetMeta, dst, episodes: list[dict], tasks: list[str], info: dict,
-                  stats: dict, rewrite_data: Callable[[str], pa.Table | None] | None = None) -> dict:
-    """Build `dst` from `src`; `rewrite_data(rel_path)` returns a new table or None (= hardlink).
-    Returns counts of linked / copied / rewritten files."""
+                  stats: dict, rewrite_data: Callable[[str], pa.Table | None] | None = None,
+                  extras: dict[str, Any] | None = None) -> dict:
+    """Build `dst` from `src` under its writer lock and swap it in whole; `rewrite_data(rel_path)`
+    returns a new table or None (= hardlink); `extras` are JSON files (relative path -> content)
+    that go with the version. Returns counts of linked / copied / rewritten files."""
+    from robo.lock import writer_lock
+
     dst = Path(dst)
     if dst.resolve() == src.root.resolve():
         raise RoboError(f"{dst}: the output dataset must differ from the input {src.root}")
+    with writer_lock(dst, "dataset"):
+        return _write(src, dst, episodes, tasks, info, stats, rewrite_data, extras or {})
+
+
+def _write(src: DatasetMeta, dst: Path, episodes: list[dict], tasks: list[str], info: dict, stats: dict,
+           rewrite_data: Callable[[str], pa.Table | None] | None, extras: dict[str, Any]) -> dict:
     tmp = dst.with_name(f".{dst.name}.tmp-{os.getpid()}")
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -47,6 +58,8 @@ def write_version(src: DatasetMeta, dst, episodes: list[dict], tasks: list[str],
         mt.write_episodes(tmp, episodes)
         mt.write_stats(tmp, stats)
         layout.write_json_atomic(tmp / layout.INFO, mt.refresh_info(info, episodes, len(tasks)))
+        for rel, content in extras.items():
+            atomic.write_json(tmp / rel, content)
         atomic.replace_dir(tmp, dst)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

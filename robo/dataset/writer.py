@@ -90,8 +90,14 @@ class _Encoder(threading.Thread):
 class DatasetWriter:
     """Writes a LeRobot v3.0 dataset episode by episode (see the module docstring)."""
 
-    def __init__(self, root: Path, info: dict, codec: str, crf: int, gop: int, queue_frames: int):
+    def __init__(self, root: Path, info: dict, codec: str, crf: int, gop: int, queue_frames: int,
+                 max_file_mb: float | None = None, lock=None):
         self.root = Path(root)
+        self._lock = lock  # the dataset's writer lock (robo.lock), held until close()
+        # While recording, files grow to at most max_file_mb: a save rewrites or remuxes only the
+        # current file, so its cost is bounded whatever the dataset's size. LeRobot's sizes in
+        # info.json (100 / 200 MB) are upper bounds of the format, kept as they are.
+        self.max_file_mb = max_file_mb
         self.info = info
         self.fps = int(info["fps"])
         self.features = info["features"]
@@ -101,6 +107,8 @@ class DatasetWriter:
         self.data_keys = layout.data_keys(self.features)
         self.tasks: list[str] = mt.read_tasks(self.root)
         self.episodes: list[dict] = mt.read_episodes(self.root)
+        # dataset-wide stats, combined episode by episode (aggregating every row per save grows)
+        self._totals = mt.aggregate_stats(self.episodes) if self.episodes else {}
         self._blocked_s = 0.0
         self._blocked_count = 0
         self._warned = False
@@ -120,9 +128,11 @@ class DatasetWriter:
                video_codec: str = "libsvtav1", crf: int = 30, gop: int = 2,
                data_files_size_in_mb: float = layout.DATA_FILES_SIZE_MB,
                video_files_size_in_mb: float = layout.VIDEO_FILES_SIZE_MB,
-               queue_frames: int = 64) -> DatasetWriter:
+               queue_frames: int = 64, max_file_mb: float | None = None) -> DatasetWriter:
         root = Path(root)
+        lock = _lock(root)
         if root.exists() and any(root.iterdir()):
+            _unlock(lock)
             raise RoboError(f"{root}: exists and is not empty; delete it or resume with DatasetWriter.open")
         vid.encoder_options(video_codec, crf, gop)  # rejects unknown codecs early
         for key, ft in features.items():
@@ -135,23 +145,29 @@ class DatasetWriter:
         root.mkdir(parents=True, exist_ok=True)
         info["robo"] = {"video_codec": video_codec, "crf": crf, "gop": gop}
         layout.write_json_atomic(root / layout.INFO, info)
-        return cls(root, info, video_codec, crf, gop, queue_frames)
+        return cls(root, info, video_codec, crf, gop, queue_frames, max_file_mb, lock)
 
     @classmethod
-    def open(cls, root, queue_frames: int = 64) -> DatasetWriter:
+    def open(cls, root, queue_frames: int = 64, max_file_mb: float | None = None) -> DatasetWriter:
         """Resume: repair an interrupted save, then append after the committed episodes."""
         root = Path(root)
         info = layout.read_json(root / layout.INFO)
         layout.check_version(info, root)
+        lock = _lock(root)  # before the repair: it writes
         opts = info.get("robo", {})
         # A dataset another tool wrote: encode like its videos (new files, see _commit_video).
         recorded = {(ft.get("info") or {}).get("video.codec") for ft in info["features"].values()
                     if ft["dtype"] == "video"}
         default = "h264" if recorded == {"h264"} else "libsvtav1"
         codec = opts.get("video_codec", default)
-        recover(root)
+        try:
+            recover(root)
+        except BaseException:
+            _unlock(lock)
+            raise
         info = layout.read_json(root / layout.INFO)
-        return cls(root, info, codec, int(opts.get("crf", 30)), int(opts.get("gop", 2)), queue_frames)
+        return cls(root, info, codec, int(opts.get("crf", 30)), int(opts.get("gop", 2)), queue_frames, max_file_mb,
+                   lock)
 
     def _load_file_state(self) -> None:
         """Where the next episode goes: the last data/video files and what they already hold."""
@@ -229,9 +245,9 @@ class DatasetWriter:
             self._blocked_count += 1
             if not self._warned:
                 self._warned = True
-                from robo.console import console
-                console.print("[yellow]dataset writer: encoder queue full, add_frame is waiting "
-                              "for video encoding (see queue_state())[/]")
+                from robo.console import warn
+                warn("dataset writer: encoder queue full, add_frame is waiting for video encoding "
+                     "(see queue_state())")
 
     def queue_state(self) -> dict:
         q = self._encoder.q
@@ -321,7 +337,11 @@ class DatasetWriter:
         row.update(st.flatten_episode_stats(ep_stats))
         rows = mt.write_episodes(self.root, [*self.episodes, row], changed_from=ep)  # the commit point
         self._fault("episodes", ep)
-        mt.write_stats(self.root, mt.aggregate_stats(rows))
+        totals = dict(self._totals)
+        for key, value in ep_stats.items():
+            totals[key] = st.aggregate([totals[key], value]) if key in totals else value
+        mt.write_stats(self.root, totals)
+        self._totals = totals
         self.info = mt.refresh_info(self.info, rows, len(tasks))
         # From now on the last video files are robo's own (see _own_video).
         self.info.setdefault("robo", {"video_codec": self.codec, "crf": self.crf, "gop": self.gop})
@@ -331,7 +351,7 @@ class DatasetWriter:
 
     def _commit_video(self, key: str, staged: Path, n: int) -> dict:
         loc, frames = self.video_file[key], self.video_frames[key]
-        limit = self.info["video_files_size_in_mb"] * MB
+        limit = self._limit("video_files_size_in_mb")
         if loc is not None and (not self._own_video[key]
                                 or (self.root / layout.video_path(key, *loc)).stat().st_size >= limit):
             loc, frames = layout.next_file(*loc), 0
@@ -356,7 +376,7 @@ class DatasetWriter:
         table = pa.Table.from_arrays([layout.to_arrow(columns[k], self.features[k]) for k in schema.names],
                                      schema=schema)
         loc = self.data_file
-        limit = self.info["data_files_size_in_mb"] * MB
+        limit = self._limit("data_files_size_in_mb")
         if loc is not None and (self.root / layout.data_path(*loc)).stat().st_size >= limit:
             loc, self.data_table = layout.next_file(*loc), None
         loc = loc or (0, 0)
@@ -365,6 +385,11 @@ class DatasetWriter:
         layout.write_parquet_atomic(self.root / layout.data_path(*loc), table)
         self.data_file, self.data_table = loc, table
         return {"data/chunk_index": loc[0], "data/file_index": loc[1]}
+
+    def _limit(self, key: str) -> float:
+        """Bytes a file may reach before the next episode starts a new one."""
+        mb = float(self.info[key])
+        return (min(mb, self.max_file_mb) if self.max_file_mb else mb) * MB
 
     def _fault(self, step: str, ep: int) -> None:
         """Test hook: ROBO_WRITER_CRASH_AFTER=<step>:<episode> kills the process there."""
@@ -384,12 +409,28 @@ class DatasetWriter:
         self._encoder.join()
         self._closed = True
         shutil.rmtree(self.root / layout.STAGING, ignore_errors=True)
+        if self._lock is not None:
+            _unlock(self._lock)
+            self._lock = None
 
     def __enter__(self) -> DatasetWriter:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _lock(root: Path) -> Path:
+    """Take the dataset's writer lock; DatasetWriter.close releases it."""
+    from robo.lock import acquire
+
+    return acquire(root, "dataset")
+
+
+def _unlock(lock: Path) -> None:
+    from robo.lock import release
+
+    release(lock)
 
 
 def recover(root: Path) -> dict:
@@ -485,7 +526,7 @@ class Quarantine:
             return
         atomic.write_json(self.folder / "repair.json", {"time": time.time(), **fixed})
         atomic.fsync_tree(self.folder)
-        from robo.console import console
+        from robo.console import warn
 
-        console.print(f"[yellow]{self.root}: repaired an interrupted save; {len(fixed['quarantined'])} file(s) "
-                      f"set aside in {self.folder.relative_to(self.root)}/ (see repair.json)[/]")
+        warn(f"{self.root}: repaired an interrupted save; {len(fixed['quarantined'])} file(s) "
+                      f"set aside in {self.folder.relative_to(self.root)}/ (see repair.json)")

@@ -248,9 +248,9 @@ def latest(directory: str | Path) -> Path:
     if not found:
         return directory  # read_config names what is missing
     step, path = max(found, key=lambda sp: sp[0])
-    from robo.console import console
+    from robo.console import warn
 
-    console.print(f"[yellow]{directory} is incomplete (an interrupted save); using step {step} from {path}[/]")
+    warn(f"{directory} is incomplete (an interrupted save); using step {step} from {path}")
     return path
 
 

@@ -10,6 +10,7 @@ a pure function of (seed, step) (`ResumableSampler`), so neither needs saving.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
@@ -148,7 +149,19 @@ def fit(policy: PolicyConfig | Mapping, options: TrainConfig, dataset, *, featur
         metrics_file: str | Path | None = None, curve_file: str | Path | None = None,
         show_progress: bool = True) -> dict[str, Any]:
     """Train on `dataset` (WindowedDataset, or any torch Dataset of LeRobot-style windows) into the
-    checkpoint folder `out_dir`; returns the summary figures (rank 0; other ranks return {})."""
+    checkpoint folder `out_dir`, holding its writer lock; returns the summary figures (rank 0;
+    other ranks return {})."""
+    from robo.lock import writer_lock
+
+    rank = int(os.environ.get("RANK", os.environ.get("LOCAL_RANK", "0")) or 0)
+    with writer_lock(out_dir, "checkpoint") if rank == 0 else contextlib.nullcontext():
+        return _fit(policy, options, dataset, features=features, stats=stats, fps=fps, out_dir=out_dir,
+                    dataset_info=dataset_info, metrics_file=metrics_file, curve_file=curve_file,
+                    show_progress=show_progress)
+
+
+def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir, dataset_info, metrics_file,
+         curve_file, show_progress) -> dict[str, Any]:
     from lightning.fabric import Fabric
 
     pcfg, out_dir = policy_config(policy), Path(out_dir)

@@ -150,3 +150,28 @@ def test_make_loader(base_dataset, windows):
     assert sum(len(b["index"]) for b in batches) == len(ds) == 35
     assert sorted(torch.cat([b["index"] for b in batches]).tolist()) == list(range(20, 55))
     assert batches[0][CAM].shape == (8, 2, 3, 32, 32)
+
+
+def test_a_torn_frame_cache_is_decoded_again_never_read(base_dataset, windows, tmp_path, monkeypatch):
+    """A cache file of the right shape whose bytes were torn (zeros where a crash lost pages) or
+    whose manifest is missing is rebuilt from the videos; publishing it fsyncs the file."""
+    from robo import atomic
+
+    synced = []
+    real = atomic.fsync_file
+    monkeypatch.setattr(atomic, "fsync_file", lambda p: (synced.append(str(p)), real(p))[1])
+    cache = tmp_path / "cache"
+    first = WindowedDataset(base_dataset, windows, cache_dir=cache, in_memory=False)
+    good = first.batch(list(range(len(first))))[CAM].clone()
+    npy = next(cache.glob("*.npy"))
+    assert any(npy.name in s for s in synced) and npy.with_suffix(".json").is_file()
+    del first
+    data = bytearray(npy.read_bytes())
+    data[len(data) // 2: len(data) // 2 + 4096] = bytes(4096)  # same size, a page of zeros
+    npy.write_bytes(bytes(data))
+    torn = WindowedDataset(base_dataset, windows, cache_dir=cache, in_memory=False)
+    assert torch.equal(torn.batch(list(range(len(torn))))[CAM], good)
+    del torn
+    npy.with_suffix(".json").unlink()  # a crash between the file and its manifest
+    again = WindowedDataset(base_dataset, windows, cache_dir=cache, in_memory=False)
+    assert torch.equal(again.batch(list(range(len(again))))[CAM], good)

@@ -158,3 +158,36 @@ def test_append_to_a_dataset_whose_episode_metadata_spans_two_files(tmp_path):
     assert pq.read_metadata(root / layout.episodes_path(0, 1)).num_rows == 3  # the appends went to the last file
     assert validate_dataset(root)["ok"]
     assert len(LeRobotDataset(root)) == 50
+
+
+def test_recording_files_stay_small_and_the_totals_stay_exact(tmp_path):
+    """max_file_mb bounds every data and video file while recording (each save copies at most that
+    much); the dataset-wide stats, combined episode by episode, equal the aggregate of all rows."""
+    from robo.dataset import meta as mt
+    from robo.dataset.synthetic import frame
+
+    root = tmp_path / "ds"
+    rng = np.random.default_rng(0)
+    with DatasetWriter.create(root, fps=30, features=features(("top",), 32, 4), video_codec="h264",
+                              max_file_mb=0.004) as w:
+        for ep in range(8):
+            for i in range(25):
+                w.add_frame(frame(ep, i, rng, ("top",), 32, 4), task="reach")
+            w.save_episode({"ep": ep})
+    videos = sorted(root.glob("videos/*/*/*.mp4"))
+    data = sorted(root.glob("data/*/*.parquet"))
+    assert len(videos) > 1 and len(data) > 1
+    assert max(p.stat().st_size for p in videos + data) < 0.004 * 2**20 + 16 * 1024  # the limit plus one episode
+    assert validate_dataset(root)["ok"]
+    assert len(LeRobotDataset(root)) == 200
+    written = json.loads((root / layout.STATS).read_text())
+    full = mt.aggregate_stats(mt.read_episodes(root))
+    for key, per in full.items():
+        for stat, value in per.items():
+            np.testing.assert_allclose(np.asarray(written[key][stat]), value, rtol=1e-9, atol=1e-12,
+                                       err_msg=f"{key}/{stat}")
+    with DatasetWriter.open(root, max_file_mb=0.004) as w:  # resume keeps combining from the totals
+        for i in range(25):
+            w.add_frame(frame(8, i, rng, ("top",), 32, 4), task="reach")
+        w.save_episode({"ep": 8})
+    assert validate_dataset(root)["ok"]

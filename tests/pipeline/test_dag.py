@@ -148,3 +148,27 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
     assert len({r.data.tags["robo.dvc_exp"] for r in trains}) == 4
     groups = {r.data.tags["robo.group"] for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-exp-")
+
+
+def test_a_first_parallel_queue_on_a_fresh_clone_logs_every_experiment(tmp_path) -> None:
+    """`dvc queue start -j 4` before the project's tracking store exists: each experiment's
+    first use of the store used to race MLflow's schema migration."""
+    import time
+
+    from mlflow.tracking import MlflowClient
+
+    repo = clone_project(tmp_path / "fresh")
+    assert not (repo / ".robo").exists()
+    _dvc(repo, "exp", "run", "--queue", "calibrate", "-S", "robot.id=arm_a,arm_b,arm_c,arm_d")
+    _dvc(repo, "queue", "start", "-j", "4")
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline:
+        status = _dvc(repo, "queue", "status").stdout
+        if not re.search(r"\b(Queued|Running)\b", status):
+            break
+        time.sleep(3)
+    assert "Failed" not in status and status.count("Success") == 4, status
+    client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
+    assert {r.data.params["robot.id"] for r in runs} == {"arm_a", "arm_b", "arm_c", "arm_d"}
+    assert {r.info.status for r in runs} == {"FINISHED"}
