@@ -115,7 +115,7 @@ record:
   max_attempts: 5
   realtime: false
   video_codec: h264
-  max_file_mb: 2.0
+  max_file_mb: 0.5
 validate:
   dataset: data/raw
   check_videos: true
@@ -131,6 +131,7 @@ annotate:
 stats:
   image_samples_per_episode: 20
   bins: 4096
+  compact: true
 train:
   steps: 1500
   batch_size: 64

@@ -94,13 +94,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--long", action="store_true", help="time every save of a long pick_place recording")
     ap.add_argument("--long-episodes", type=int, default=500)
+    ap.add_argument("--long-codec", default="h264", help="--long: the codec (the record default, h264)")
     ap.add_argument("--episodes", type=int, default=5)
     ap.add_argument("--frames", type=int, default=150)
     ap.add_argument("--codec", default="libsvtav1")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     if args.long:
-        long_recording(args.long_episodes, "h264" if args.codec == "libsvtav1" else args.codec)
+        long_recording(args.long_episodes, args.long_codec)
         return
     res = []
     for _ in range(args.repeats):

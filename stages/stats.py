@@ -25,6 +25,6 @@ def run(cfg) -> dict:
 
     s = cfg.stats
     summary = stats(cfg.paths.annotated_dataset, cfg.paths.dataset,
-                    image_samples_per_episode=s.image_samples_per_episode, bins=s.bins)
+                    image_samples_per_episode=s.image_samples_per_episode, bins=s.bins, compact=s.compact)
     tracking.log_artifact(f"{cfg.paths.dataset}/{layout.STATS}")
     return summary

@@ -6,4 +6,4 @@ discard_failed: true
 max_attempts: 5
 realtime: false
 video_codec: h264        # libsvtav1 (LeRobot's default) costs ~2x the recording CPU per frame here (benchmarks/sim_record.py)
-max_file_mb: 2.0
+max_file_mb: 0.5           # small: a save remuxes at most this; robo stats compacts to LeRobot's sizes

@@ -60,3 +60,5 @@ class AnnotateConfig(Schema):
 class StatsConfig(Schema):
     image_samples_per_episode: int = param("frames per episode sampled for the per-channel image stats", min=1)
     bins: int = param("histogram bins per dimension for the dataset-wide quantiles", min=2)
+    compact: bool = param("merge the recording's small files into files of LeRobot's sizes (info.json's "
+                          "data_files_size_in_mb / video_files_size_in_mb); false: hardlink them as they are")

@@ -22,7 +22,7 @@ TASKS = "meta/tasks.parquet"
 EPISODES_DIR = "meta/episodes"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
-EPISODES_PER_FILE = 1000  # rows per meta/episodes file: an append rewrites at most this many
+EPISODES_PER_FILE = 100  # rows per meta/episodes file: an append rewrites at most this many
 # Hidden files robo keeps next to the LeRobot ones; LeRobot globs `*/*.parquet`, so never sees them.
 JOURNAL = "meta/.robo_commit.json"
 STAGING = ".staging"

@@ -83,18 +83,21 @@ def write_episodes(root: Path, rows: list[dict], changed_from: int = 0) -> list[
     count: dict[tuple[int, int], int] = {}
     for r in rows:
         loc = _episodes_file(r)
-        if loc is None:
+        if loc is None:  # only a new row is copied: appending stays cheap for long datasets
             loc = last if count.get(last, 0) < layout.EPISODES_PER_FILE else layout.next_file(*last)
-        r = {**r, "meta/episodes/chunk_index": loc[0], "meta/episodes/file_index": loc[1]}
+            r = {**r, "meta/episodes/chunk_index": loc[0], "meta/episodes/file_index": loc[1]}
         count[loc] = count.get(loc, 0) + 1
         last = max(last, loc)
         out.append(r)
     groups: dict[tuple[int, int], list[dict]] = {}
     for r in out:
-        groups.setdefault(_episodes_file(r), []).append(r)
+        if r["episode_index"] >= changed_from:
+            groups.setdefault(_episodes_file(r), [])
+    for r in out:
+        loc = _episodes_file(r)
+        if loc in groups:
+            groups[loc].append(r)
     for loc, group in sorted(groups.items()):
-        if max(r["episode_index"] for r in group) < changed_from:
-            continue
         cols: dict[str, list] = {}
         for r in group:
             for k in r:

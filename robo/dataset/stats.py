@@ -85,8 +85,9 @@ def compute(meta: DatasetMeta, image_samples_per_episode: int = 20, bins: int = 
     return stats, per_ep
 
 
-def stats(src: str | Path, dst: str | Path, image_samples_per_episode: int, bins: int) -> dict:
-    """Write `dst`: `src` with meta/stats.json and the episodes' stats/* columns recomputed."""
+def stats(src: str | Path, dst: str | Path, image_samples_per_episode: int, bins: int, compact: bool = False) -> dict:
+    """Write `dst`: `src` with meta/stats.json and the episodes' stats/* columns recomputed, its
+    small recording files merged into files of LeRobot's sizes when `compact`."""
     meta = DatasetMeta(src)
     if meta.total_episodes == 0:
         raise RoboError(f"{meta.root}: the dataset has no episodes")
@@ -96,11 +97,11 @@ def stats(src: str | Path, dst: str | Path, image_samples_per_episode: int, bins
         row = {k: v for k, v in e.items() if not k.startswith("stats/")}
         row.update(st.flatten_episode_stats(per_ep[e["episode_index"]]))
         episodes.append(row)
-    counts = write_version(meta, dst, episodes, meta.tasks, meta.info, table)
+    counts = write_version(meta, dst, episodes, meta.tasks, meta.info, table, compact=compact)
     return {"episodes": meta.total_episodes, "frames": meta.total_frames, "features": len(table),
             "image_frames_per_camera": max([int(np.asarray(table[k]["count"])[0]) for k in meta.video_keys]
                                            or [0]),
-            "files_linked": counts["linked"], "files_copied": counts["copied"]}
+            "files_linked": counts["linked"], "files_copied": counts["copied"], "files_merged": counts["merged"]}
 
 
 def summary_rows(stats: dict) -> list[tuple]:

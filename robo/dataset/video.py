@@ -76,12 +76,11 @@ def concat_videos(parts: list[tuple[Path, int]], out: Path, fps: int) -> None:
                 if ostream is None:
                     ostream = dst.add_stream_from_template(istream, opaque=True)
                 tb = istream.time_base
-                limit = Fraction(keep, fps) - Fraction(1, 2 * fps)
+                # in the stream's integer ticks: no Fraction arithmetic per packet
+                limit = float((Fraction(keep, fps) - Fraction(1, 2 * fps)) / tb)
                 shift = round(offset_s / tb)
                 for packet in src.demux(istream):
-                    if packet.pts is None:  # flush packet at end of stream
-                        continue
-                    if packet.pts * tb > limit:
+                    if packet.pts is None or packet.pts > limit:  # flush packet, or past the kept frames
                         continue
                     packet.pts += shift
                     packet.dts = packet.pts if packet.dts is None else packet.dts + shift

@@ -110,3 +110,28 @@ def test_streaming_stats_matches_numpy():
     span = x.max(0) - x.min(0)
     for name, q in (("q01", 0.01), ("q50", 0.5), ("q99", 0.99)):
         np.testing.assert_allclose(r[name], np.quantile(x, q, axis=0), atol=2 * span.max() / 4096)
+
+
+def test_stats_compacts_the_recordings_small_files(tmp_path):
+    """Recorded with small files (cheap saves), the final version has files of LeRobot's sizes,
+    with every frame, value and timestamp the same."""
+    from robo.dataset.synthetic import make_dataset
+
+    src = make_dataset(tmp_path / "raw", episodes=6, frames=[12, 15, 9, 20, 11, 14], cameras=("top", "wrist"),
+                       codec="h264", max_file_mb=0.003, seed=3)
+    assert len(list(src.glob("videos/observation.images.top/*/*.mp4"))) >= 3
+    assert len(list(src.glob("data/*/*.parquet"))) >= 2
+    out = stats(src, tmp_path / "final", image_samples_per_episode=3, bins=256, compact=True)
+    dst = tmp_path / "final"
+    assert out["files_merged"] > 0
+    assert len(list(dst.glob("videos/observation.images.top/*/*.mp4"))) == 1
+    assert len(list(dst.glob("data/*/*.parquet"))) == 1
+    assert validate_dataset(dst)["ok"], validate_dataset(dst)["errors"][:3]
+    a, b = LeRobotDataset(src), LeRobotDataset(dst)
+    assert len(a) == len(b) == 81
+    for i in range(len(a)):
+        x, y = a[i], b[i]
+        for key in ("observation.images.top", "observation.images.wrist", "action", "timestamp", "episode_index"):
+            np.testing.assert_array_equal(np.asarray(x[key]), np.asarray(y[key]), err_msg=f"{key} at {i}")
+    kept = stats(src, tmp_path / "linked", image_samples_per_episode=3, bins=256, compact=False)
+    assert kept["files_merged"] == 0 and len(list((tmp_path / "linked").glob("data/*/*.parquet"))) >= 2
