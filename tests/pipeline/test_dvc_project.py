@@ -50,10 +50,10 @@ def test_pick_place_params_are_fresh(tmp_path: Path) -> None:
     assert yaml.safe_load(fresh.read_text())["env"]["name"] == "pick_place"
 
 
-# Code that cannot change what a stage computes: output formatting, tracking, errors, finding the
-# project, composing and checking the config (its values are DVC params already).
+# Code that cannot change what a stage computes: output formatting, tracking, errors, writer locks,
+# finding the project, composing and checking the config (its values are DVC params already).
 NOT_RESULTS = {"robo/console.py", "robo/tracking.py", "robo/errors.py", "robo/project.py", "robo/registry.py",
-               "robo/stage.py", "robo/config", "robo/__init__.py", "robo/cli.py", "robo/__main__.py"}
+               "robo/lock.py", "robo/stage.py", "robo/config", "robo/__init__.py", "robo/cli.py", "robo/__main__.py"}
 
 
 PLUGIN_PACKAGES = {"robo.env", "robo.robot", "robo.teleop", "robo.policy"}
