@@ -4,6 +4,7 @@
 - `reader.LeRobotDataset` / `reader.DatasetMeta`: metadata, frames by global index, episodes.
 - `loader.WindowedDataset`: torch Dataset with LeRobot `delta_timestamps` semantics over a
   decoded-once uint8 frame cache.
-- `validate`, `annotate`, `compute_stats`: the library behind `robo validate|annotate|stats`.
+- `record`, `validate`, `annotate`, `stats`: the library behind `robo record|validate|annotate|stats`
+  (`statistics`: the stats themselves; `compact`: merging a recording's small files).
 Heavy modules (pyarrow, av, torch) are imported by the submodules only.
 """

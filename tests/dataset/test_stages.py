@@ -3,18 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import subprocess
-import sys
+
+from robo_testing import robo
 
 from robo.dataset.reader import LeRobotDataset
-
-
-def robo(*args, cwd):
-    env = {k: v for k, v in os.environ.items() if k != "ROBO_PROJECT"}
-    return subprocess.run([sys.executable, "-m", "robo", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=300)
 
 
 def test_validate_annotate_stats_cli(project, base_dataset):

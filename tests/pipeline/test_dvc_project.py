@@ -113,3 +113,21 @@ def test_each_stage_depends_on_all_the_code_it_runs() -> None:
         need = code_units(name) | {f"stages/{name}.py"}
         missing = {u for u in need if not any(u == d or u.startswith(d.rstrip("/") + "/") for d in deps)}
         assert not missing, f"dvc.yaml stage {name} misses deps {sorted(missing)}"
+
+
+def test_each_stage_declares_the_paths_its_dvc_outputs_are() -> None:
+    """A sweep gives each job its own copy of the paths a stage declares it writes: they must be
+    the paths dvc.yaml tracks as its outputs (through the cmd's own `paths.x=...` overrides)."""
+    from stages import stages
+
+    for name, spec in _stages().items():
+        body = spec.get("do", spec)
+        overrides = dict(re.findall(r"paths\.(\w+)=\$\{paths\.(\w+)\}", body["cmd"]))
+        by_source = {src: key for key, src in overrides.items()}
+        written = set()
+        for kind in ("outs", "metrics", "plots"):
+            for entry in body.get(kind, []):
+                path = entry if isinstance(entry, str) else next(iter(entry))
+                for ref in re.findall(r"\$\{paths\.(\w+)\}", path):
+                    written.add(by_source.get(ref, ref))
+        assert written == set(stages()[name].outputs), (name, written, stages()[name].outputs)

@@ -3,19 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
-import subprocess
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def robo(*args, cwd):
-    env = {k: v for k, v in os.environ.items() if k != "ROBO_PROJECT"}
-    return subprocess.run([sys.executable, "-m", "robo", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=600)
+from robo_testing import ROOT, robo
 
 
 def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_path):
