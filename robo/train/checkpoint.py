@@ -127,14 +127,16 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
                     step: int, weights: Mapping[str, torch.Tensor] | None = None,
                     dataset: Mapping[str, Any] | None = None, train: Mapping[str, Any] | None = None,
                     training_state: Mapping[str, torch.Tensor] | None = None,
-                    training_meta: Mapping[str, Any] | None = None, keep: int = 2) -> Path:
+                    training_meta: Mapping[str, Any] | None = None, keep: int = 2,
+                    archive: bool = True) -> Path:
     """Write the checkpoint durably and atomically; the previous one moves to the history, which
     keeps the newest `keep - 1`. At every instant `directory` or the history holds a complete one.
 
     Order: the files into `.<name>.saving/` (config.json last: its manifest of file sizes marks
     the folder complete), fsync all, exchange with `directory` in one step, move the previous
     checkpoint (now at `.saving`) into the history, prune. `recover` finishes or undoes any of
-    these steps after a crash.
+    these steps after a crash. `archive=False` (the first save of a new run) drops the previous
+    checkpoint instead: it belongs to another run.
     """
     from robo.policy.config import to_dict
 
@@ -162,9 +164,9 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
     elif atomic.exchange(tmp, directory):
         atomic.fsync_dir(directory.parent)
         _fault("exchanged")
-        _archive(directory, tmp, keep)
+        _archive(directory, tmp, keep if archive else 1)
     else:  # no atomic exchange here: the previous one goes to the history first
-        _archive(directory, directory, keep)
+        _archive(directory, directory, keep if archive else 1)
         _fault("exchanged")
         os.replace(tmp, directory)
     atomic.fsync_dir(directory.parent)
@@ -214,6 +216,13 @@ def _archive(directory: Path, previous: Path, keep: int) -> None:
     for old in history(directory)[max(keep - 1, 0):]:
         shutil.rmtree(old)
     _fault("archived")
+
+
+def start_fresh(directory: str | Path) -> None:
+    """A new (not resumed) run: the history and any half-done save of an earlier run go."""
+    directory = Path(directory)
+    for folder in (history_path(directory), saving_path(directory)):
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def recover(directory: str | Path, keep: int = 2) -> dict[str, str]:

@@ -185,6 +185,8 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
         if state.step >= options.steps:
             raise RoboError(f"{out_dir} is already at step {state.step} >= train.steps={options.steps}: "
                             "raise train.steps to train further")
+    elif rank == 0:
+        ckpt.start_fresh(out_dir)
     if rank or not options.resume:  # each rank its own noise (rank 0 keeps the run's seed)
         torch.manual_seed(options.seed + 7919 * rank + (state.step if rank else 0))
     end = min(options.steps, options.stop_after) if options.stop_after else options.steps
@@ -197,13 +199,16 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     tracking.log_params({"policy_parameters": sum(p.numel() for p in model.parameters()),
                          "dataset_frames": len(dataset)})
 
+    saved = [options.resume]  # a new run's first save replaces a foreign checkpoint, never archives it
+
     def save() -> None:
         tensors, meta = state.tensors()
         meta.update(seed=options.seed, batch_size=options.batch_size, world=world)
         ckpt.save_checkpoint(out_dir, model, stats=stats, fps=fps, step=state.step,
                              weights=state.ema.weights(model) if state.ema else None, dataset=dict(dataset_info or {}),
                              train=dataclasses.asdict(options), training_state=tensors, training_meta=meta,
-                             keep=options.keep_checkpoints)
+                             keep=options.keep_checkpoints, archive=saved[0])
+        saved[0] = True
 
     start = time.perf_counter()
     bar = _progress(show_progress and fabric.is_global_zero, state.step, end, meter)

@@ -101,3 +101,25 @@ def test_every_file_and_folder_of_a_save_is_fsynced(tmp_path, monkeypatch):
         names = {Path(p).name for p in synced}
         assert {ckpt.CONFIG, ckpt.MODEL, ckpt.STATS, ckpt.STATE, ckpt.STATE_META} <= names, names
         assert str(tmp_path) in synced  # the parent directory: the rename itself is durable
+
+
+def test_a_new_run_does_not_inherit_an_earlier_runs_history(tmp_path):
+    """Training again into the same folder (DVC reruns a stage): the history holds this run's
+    checkpoints only, never a higher step of an earlier run that readers would prefer."""
+    from robo_testing import preset, tiny_policy
+
+    from robo.dataset.synthetic import make_dataset
+    from robo.train.data import read_meta, windowed_dataset
+    from robo.train.trainer import fit
+
+    data = make_dataset(tmp_path / "ds", episodes=2, frames=20, cameras=(), dim=4, action_dim=2, codec="h264",
+                        motion="bimodal")
+    fps, features, stats = read_meta(data)
+    policy = tiny_policy("bc", cameras=[])
+    windows = windowed_dataset(data, policy.delta_timestamps(fps, features))
+    d = tmp_path / "ckpt"
+    for steps in (8, 4):
+        fit(policy, preset("train", steps=steps, batch_size=4, save_every=2, log_every=2, keep_checkpoints=3),
+            windows, features=features, stats=stats, fps=fps, out_dir=d, show_progress=False)
+    assert ckpt.complete_step(d) == 4
+    assert [ckpt.complete_step(h) for h in ckpt.history(d)] == [2]
