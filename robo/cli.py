@@ -87,7 +87,7 @@ def _stage_command(name: str, stage):
             figures = stage.execute(config, root)
         except (typer.Exit, typer.Abort):
             raise
-        except BaseException as exc:
+        except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
             _fail(exc)
         summary(f"robo {name}", figures)
 
@@ -157,7 +157,7 @@ def compose_command(
         _write_or_check(target, text, check, "is stale against conf/: run `robo compose` and commit it")
     except (typer.Exit, typer.Abort):
         raise
-    except BaseException as exc:
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
         _fail(exc)
 
 
@@ -177,7 +177,7 @@ def pipeline_command(
         _write_or_check(target, text, check, f"is out of date with dvc.yaml: run `robo pipeline {name}`")
     except (typer.Exit, typer.Abort):
         raise
-    except BaseException as exc:
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
         _fail(exc)
 
 

@@ -128,7 +128,7 @@ def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
         raise ConfigError(f"parameter file {path} not found: run `robo compose` to write it")
     try:
         cfg = OmegaConf.load(path)
-    except Exception as exc:  # yaml errors carry multi-line context
+    except Exception as exc:  # noqa: BLE001 - yaml errors carry multi-line context
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(cfg, DictConfig):
         raise ConfigError(f"{path}: expected a mapping of config nodes at the top level")

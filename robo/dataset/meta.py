@@ -40,7 +40,7 @@ def read_tasks(root: Path) -> list[str]:
         return []
     try:
         t = pq.read_table(path).to_pydict()
-    except Exception as e:
+    except Exception as e:  # noqa: BLE001 - any arrow error means a corrupt file
         raise RoboError(f"{path}: unreadable parquet ({e})") from None
     if "task" not in t:
         names = [k for k in t if k != "task_index"]
@@ -64,7 +64,7 @@ def read_episodes(root: Path) -> list[dict]:
     for path in episode_files(root):
         try:
             rows.extend(pq.read_table(path).to_pylist())
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 - any arrow error means a corrupt file
             raise RoboError(f"{path}: unreadable parquet ({e})") from None
     rows.sort(key=lambda r: r["episode_index"])
     return rows

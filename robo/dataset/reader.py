@@ -75,7 +75,7 @@ def load_columns(meta: DatasetMeta, keys: list[str] | None = None) -> dict[str, 
             table = pq.read_table(f, columns=list(dict.fromkeys([*keys, "index"])))
         except FileNotFoundError:
             raise RoboError(f"{f}: data file missing") from None
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 - arrow raises many types for corrupt files
             raise RoboError(f"{f}: unreadable parquet ({e})") from None
         for k in keys:
             parts[k].append(layout.column_numpy(table.column(k), meta.features.get(k)))

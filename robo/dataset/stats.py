@@ -28,7 +28,7 @@ def _iter_files(meta: DatasetMeta, keys: list[str]):
     for rel, eps in by_file.items():
         try:
             table = pq.read_table(meta.root / rel, columns=list(dict.fromkeys([*keys, "episode_index"])))
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 - arrow raises many types for corrupt files
             raise RoboError(f"{meta.root / rel}: unreadable parquet ({e}); run robo validate") from None
         cols = {k: layout.column_numpy(table.column(k), meta.features[k]) for k in keys}
         yield eps, cols, table.column("episode_index").to_numpy()

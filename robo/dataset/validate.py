@@ -176,7 +176,7 @@ def _check_data(rep, root, info, episodes, tasks, tol, calibration) -> dict:
             continue
         try:
             table = pq.read_table(path)
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 - arrow raises many types for corrupt files
             rep.error("data", f"{rel}: unreadable parquet ({str(e).splitlines()[0]})")
             continue
         schema_ok = True

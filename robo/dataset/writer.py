@@ -67,7 +67,7 @@ class _Encoder(threading.Thread):
                         e.close()
                         e.path.unlink(missing_ok=True)
                     self.encoders, self.hist = {}, {}
-            except BaseException as e:
+            except BaseException as e:  # noqa: BLE001 - reported to the caller's thread
                 self.error = e
             finally:
                 if kind in ("end", "discard"):

@@ -68,5 +68,5 @@ class CameraRenderer:
     def __del__(self):  # GL contexts are scarce; free them with the env
         try:
             self.close()
-        except Exception:
+        except Exception:  # noqa: BLE001 - __del__ may run at interpreter exit, with nothing left to report to
             pass

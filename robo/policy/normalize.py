@@ -90,6 +90,17 @@ class Normalizer(nn.Module):
         offset, scale, keep = (getattr(self, n) for n in names)
         return x * scale * keep + offset
 
+    def scales(self, keys) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """(offset, scale) of each key: normalised = (x - offset) / scale (identity: 0 and 1)."""
+        out = {}
+        for key in keys:
+            names = self._buffers_of.get(key)
+            if names is None:
+                out[key] = (np.zeros(1, np.float32), np.ones(1, np.float32))
+            else:
+                out[key] = tuple(getattr(self, n).detach().cpu().numpy().reshape(-1) for n in names[:2])
+        return out
+
     def constant_dims(self, key: str) -> torch.Tensor | None:
         """Boolean mask of the dimensions of `key` that are constant in the data (None: identity)."""
         names = self._buffers_of.get(key)

@@ -49,6 +49,69 @@ class UNetChunkPolicy(Policy):
     def integrate_step(self, k: int, x: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
 
+    def estimate(self, k: int, x: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
+        """The final chunk the step-k sample and network output point to (normalised)."""
+        raise NotImplementedError
+
+    def step_from_estimate(self, k: int, x: torch.Tensor, estimate: torch.Tensor) -> torch.Tensor:
+        """Integration step k written through the final-chunk estimate (what guidance corrects)."""
+        raise NotImplementedError
+
+    def progress(self, k: int) -> float:
+        """How far step k is from noise (0) to the chunk (1): sets the guidance weight."""
+        raise NotImplementedError
+
+    def predict_guided(self, obs, prefix: torch.Tensor, delay: int, generator: torch.Generator | None = None,
+                       max_guidance: float = 5.0) -> torch.Tensor:
+        """Real-time chunking (Black et al. 2025): a chunk continuing the `prefix` of actions already
+        queued ((B, n, A), from the current step on). Its first `delay` actions, executed before this
+        chunk can arrive, are frozen to the prefix; the rest of the prefix guides sampling with
+        weights decaying to 0 (pseudo-inverse guidance through the reference U-Net), so the chunk
+        boundary does not jump. Returns (B, chunk_length, A) actions."""
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.no_grad():
+                nobs = self.normalize_obs(obs)
+                cond = self.global_cond(nobs)
+            prefix = prefix.to(cond.device).float()
+            target, weights = self._guide(self.normalizer.normalize("action", prefix), delay)
+            b = cond.shape[0]
+            x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator, device=cond.device)
+            for k, t in enumerate(self.inference_times()):
+                x = x.detach().requires_grad_(True)
+                with torch.enable_grad():
+                    estimate = self.estimate(k, x, self.unet(x, torch.full((b,), t, device=x.device), cond))
+                    (grad,) = torch.autograd.grad(estimate, x, (target - estimate.detach()) * weights)
+                tau = min(max(self.progress(k), 1e-3), 1 - 1e-3)
+                r2 = (1 - tau) ** 2 / (tau**2 + (1 - tau) ** 2)
+                beta = min(max_guidance, (1 - tau) / (tau * r2))
+                with torch.no_grad():
+                    x = self.step_from_estimate(k, x.detach(), estimate.detach() + beta * grad)
+            chunk = self.normalizer.unnormalize("action", x.detach()[:, self.config.n_obs_steps - 1:])
+            frozen = min(delay, prefix.shape[1], chunk.shape[1])
+            chunk[:, :frozen] = prefix[:, :frozen]
+            return chunk
+        finally:
+            self.train(was_training)
+
+    def _guide(self, prefix: torch.Tensor, delay: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The prefix laid over the internal chunk (which starts n_obs_steps - 1 before now) and its
+        weights: 1 for the frozen `delay` actions, then decaying exponentially to 0 at its end."""
+        b, n, a = prefix.shape
+        offset = self.config.n_obs_steps - 1
+        n = min(n, self.config.horizon - offset)
+        target = torch.zeros(b, self.config.horizon, a, device=prefix.device)
+        target[:, offset:offset + n] = prefix[:, :n]
+        w = torch.zeros(self.config.horizon, device=prefix.device)
+        for j in range(n):
+            if j < delay:
+                w[offset + j] = 1.0
+            else:  # Black et al.'s soft mask: c (e^c - 1) / (e - 1), c from 1 down to 0 over the rest
+                c = (n - j) / (n - delay + 1)
+                w[offset + j] = c * (torch.e ** c - 1) / (torch.e - 1)
+        return target, w[None, :, None]
+
     def predict_normalized(self, nobs, batch, generator):
         cond = self.global_cond(nobs)
         b = cond.shape[0]

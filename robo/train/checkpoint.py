@@ -313,6 +313,7 @@ def load_policy(directory: str | Path, device: str | torch.device = "cpu"):
         raise RoboError(f"{path}: weights do not match the policy config (missing {missing[:3]}, "
                         f"unexpected {unexpected[:3]})")
     policy.checkpoint_info = {k: config.get(k) for k in ("fps", "step", "dataset", "train")}
+    policy.checkpoint_path = directory
     return policy.to(device).eval()
 
 

@@ -128,7 +128,7 @@ def prefetch(loader: DataLoader, on_wait: Callable[[float], None], ahead: int = 
                 if stop.is_set():
                     return
             q.put(done)
-        except BaseException as err:  # re-raised in the training loop
+        except BaseException as err:  # noqa: BLE001 - re-raised in the training loop
             q.put(err)
 
     thread = threading.Thread(target=produce, name="robo-prefetch", daemon=True)

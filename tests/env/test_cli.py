@@ -56,7 +56,7 @@ def test_sigkill_mid_record_keeps_the_saved_episodes(proj):
         while time.time() < deadline and proc.poll() is None:
             try:
                 saved = len(mt.read_episodes(root)) if (root / "meta/info.json").exists() else 0
-            except Exception:
+            except Exception:  # noqa: BLE001 - reading while a save is being committed
                 saved = 0
             if saved >= 2:
                 time.sleep(0.7)  # into the next episode
@@ -94,7 +94,7 @@ def test_ctrl_c_saves_finished_episodes_and_exits_cleanly(proj):
             try:
                 if (root / "meta/info.json").exists() and len(mt.read_episodes(root)) >= 1:
                     break
-            except Exception:
+            except Exception:  # noqa: BLE001 - reading while a save is being committed
                 pass
             time.sleep(0.2)
         time.sleep(0.5)

@@ -72,7 +72,7 @@ def _pickle_stream(data: bytes) -> bool:
 
     try:
         return any(op.code.encode("latin-1") in PICKLE_OPCODES for op, _, _ in pickletools.genops(data))
-    except Exception:  # not a pickle at all
+    except Exception:  # noqa: BLE001 - not a pickle at all
         return False
 
 

@@ -8,6 +8,8 @@ Inference: DDIM with `num_inference_steps` deterministic steps from Gaussian noi
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from robo.policy.noise import DDPMSchedule
@@ -39,3 +41,18 @@ class DiffusionPolicy(UNetChunkPolicy):
         _, ab_t, ab_prev = self.plan[k]
         clip = self.config.clip_sample_range if self.config.clip_sample else None
         return self.schedule.ddim_step(x, out, ab_t, ab_prev, self.config.prediction_type, clip)
+
+    def progress(self, k):
+        _, ab_t, _ = self.plan[k]
+        return math.sqrt(ab_t) / (math.sqrt(ab_t) + math.sqrt(1 - ab_t))  # signal share of the sample
+
+    def estimate(self, k, x, out):
+        if self.config.prediction_type == "sample":
+            return out
+        _, ab_t, _ = self.plan[k]
+        return (x - math.sqrt(1 - ab_t) * out) / math.sqrt(ab_t)
+
+    def step_from_estimate(self, k, x, estimate):
+        _, ab_t, ab_prev = self.plan[k]
+        clip = self.config.clip_sample_range if self.config.clip_sample else None
+        return self.schedule.ddim_step(x, estimate, ab_t, ab_prev, "sample", clip)

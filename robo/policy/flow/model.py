@@ -33,3 +33,12 @@ class FlowPolicy(UNetChunkPolicy):
 
     def integrate_step(self, k, x, out):
         return x + out / self.config.num_inference_steps
+
+    def progress(self, k):
+        return k / self.config.num_inference_steps
+
+    def estimate(self, k, x, out):
+        return x + (1 - self.progress(k)) * out  # where the straight path ends
+
+    def step_from_estimate(self, k, x, estimate):
+        return x + (estimate - x) / ((1 - self.progress(k)) * self.config.num_inference_steps)
