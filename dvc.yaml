@@ -164,3 +164,32 @@ stages:
           x: policy
           y: success_rate
           template: bar_horizontal
+
+  # Asynchronous inference in simulation: deploy.policy's checkpoint behind the policy server, the
+  # robot client's control loop at the task's rate, sync vs async vs async + real-time chunking under
+  # deploy.latencies_ms of injected latency (benchmarks/deploy_latency.py runs the full table).
+  deploy:
+    cmd: >-
+      robo deploy --params params.yaml deploy.action=bench
+      paths.checkpoint=${paths.checkpoints}/${deploy.policy}
+    deps:
+      - ${paths.checkpoints}/${deploy.policy}
+      - ${paths.calibration}
+      - stages/deploy.py
+      - robo/atomic.py
+      - robo/dataset
+      - robo/deploy
+      - robo/env
+      - robo/policy
+      - robo/robot
+      - robo/train
+    params:
+      - deploy
+      - env
+      - robot
+    outs:
+      - ${paths.deployment}/latency.png
+      - ${paths.deployment}/episodes.jsonl
+    metrics:
+      - ${paths.deployment}/metrics.json:
+          cache: false

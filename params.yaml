@@ -11,6 +11,7 @@ paths:
   evaluations: reports/eval
   evaluation: reports/eval/diffusion
   report: reports/report
+  deployment: reports/deploy
 env:
   name: obstacle
   task: move the hand to the goal
@@ -170,6 +171,31 @@ eval:
   device: cpu
 report:
   title: Policy comparison
+deploy:
+  action: serve
+  policy: diffusion
+  host: 127.0.0.1
+  port: 8000
+  token: null
+  max_frame_mb: 16.0
+  mode: async
+  chunk_threshold: 0.5
+  similarity: 0.01
+  aggregate: weighted_average
+  rtc: false
+  rtc_guidance: estimate
+  deadline_ms: 1000.0
+  episodes: 3
+  seed: 300000
+  extra_latency_ms: 0.0
+  latencies_ms:
+  - 0.0
+  - 300.0
+  modes:
+  - sync
+  - async
+  - async_rtc
+  episode_seconds: 10.0
 policies:
   bc:
     name: bc

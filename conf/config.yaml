@@ -18,6 +18,7 @@ defaults:
   - train: default
   - eval: default
   - report: default
+  - deploy: default
   # The pipeline trains every policy of pipeline.policies from one params.yaml: presets under policies.*
   - policy@policies.bc: bc
   - policy@policies.act: act

@@ -71,6 +71,11 @@ def _stage_command(name: str, stage):
 
         set_quiet(quiet)
         overrides = list(overrides or [])
+        if stage.actions and overrides and "=" not in overrides[0]:
+            if overrides[0] not in stage.actions:
+                error(f"robo {name}: unknown action {overrides[0]!r} (one of: {', '.join(stage.actions)})")
+                raise typer.Exit(2)
+            overrides[0] = f"{name}.action={overrides[0]}"
         try:
             if params is not None:
                 params = params.resolve()

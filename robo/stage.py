@@ -29,6 +29,8 @@ class Stage:
     params: list[str] = field(default_factory=list)  # config nodes it reads (its DVC params)
     outputs: list[str] = field(default_factory=list)  # paths.* it writes (a sweep job gets its own)
     config: type | None = None  # schema of the node named after the stage, if it has one
+    # sub-commands: `robo deploy serve ...` is `robo deploy deploy.action=serve ...`
+    actions: tuple[str, ...] = ()
     fn: Callable[[DictConfig], Any] | None = None
 
     def run(self, fn: Callable[[DictConfig], Any]) -> Callable[[DictConfig], Any]:

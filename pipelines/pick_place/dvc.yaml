@@ -162,3 +162,28 @@ stages:
         x: policy
         y: success_rate
     wdir: ../..
+  deploy:
+    cmd: robo deploy --params pipelines/pick_place/params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${deploy.policy}
+    deps:
+    - ${paths.checkpoints}/${deploy.policy}
+    - ${paths.calibration}
+    - stages/deploy.py
+    - robo/atomic.py
+    - robo/dataset
+    - robo/deploy
+    - robo/env
+    - robo/policy
+    - robo/robot
+    - robo/train
+    metrics:
+    - ${paths.deployment}/metrics.json:
+        cache: false
+    outs:
+    - ${paths.deployment}/latency.png
+    - ${paths.deployment}/episodes.jsonl
+    params:
+    - pipelines/pick_place/params.yaml:
+      - deploy
+      - env
+      - robot
+    wdir: ../..

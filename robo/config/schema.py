@@ -90,6 +90,7 @@ class PathsConfig(Schema):
     evaluations: str = param("eval writes one folder per policy below this")
     evaluation: str = param("eval writes metrics, episodes and rollouts of this run here")
     report: str = param("report writes its table, metrics JSON and bar chart here")
+    deployment: str = param("deploy bench writes its latency metrics and plot here")
 
 
 @dataclass

@@ -29,7 +29,7 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 class InferenceService:
     """The policy of a checkpoint and the checks of what a request may contain."""
 
-    def __init__(self, checkpoint: str | Path, device: str = "cpu", seed: int = 0):
+    def __init__(self, checkpoint: str | Path, device: str = "cpu", seed: int = 0, rtc_guidance: str = "estimate"):
         import torch
 
         from robo.train.checkpoint import load_policy, read_config
@@ -39,6 +39,7 @@ class InferenceService:
         self.generator = torch.Generator().manual_seed(seed)
         self.features = {k: self.policy.features[k] for k in self.policy.input_keys}
         self.rtc = hasattr(self.policy, "predict_guided")
+        self.rtc_guidance = rtc_guidance
 
     def metadata(self) -> dict[str, Any]:
         p = self.policy
@@ -47,6 +48,7 @@ class InferenceService:
         return {"policy": p.config.name, "action_dim": p.action_dim, "chunk_length": p.chunk_length,
                 "robo": {"protocol": protocol.PROTOCOL, "fps": float(self.config["fps"]),
                          "n_action_steps": p.config.n_action_steps, "rtc": self.rtc,
+                         "n_obs_steps": p.config.n_obs_steps,
                          "features": {k: {"dtype": "uint8" if f["dtype"] == "video" else f["dtype"],
                                           "shape": list(f["shape"])} for k, f in self.features.items()},
                          "state_normalization": state, "step": self.config.get("step")}}
@@ -61,10 +63,14 @@ class InferenceService:
                 raise protocol.ProtocolError(f"missing observation {key!r} (the policy reads {list(self.features)})")
             value = obs[key]
             want = np.dtype("uint8" if feature["dtype"] == "video" else feature["dtype"])
-            if not isinstance(value, np.ndarray) or value.dtype != want or list(value.shape) != list(feature["shape"]):
+            shape = list(feature["shape"])  # one frame, or the policy's window of frames (oldest first)
+            if not isinstance(value, np.ndarray) or value.dtype != want or (
+                    list(value.shape) != shape and list(value.shape) != [self.policy.config.n_obs_steps, *shape]):
                 got = (f"{value.dtype} {list(value.shape)}" if isinstance(value, np.ndarray)
                        else type(value).__name__)
-                raise protocol.ProtocolError(f"{key}: expected {want} {list(feature['shape'])}, got {got}")
+                n = self.policy.config.n_obs_steps
+                window = f" (or a window {[n, *shape]})" if n > 1 else ""
+                raise protocol.ProtocolError(f"{key}: expected {want} {shape}{window}, got {got}")
             if want.kind == "f" and not np.isfinite(value).all():
                 raise protocol.ProtocolError(f"{key}: not finite")
             out[key] = value
@@ -79,20 +85,34 @@ class InferenceService:
         task = request.get("task", request.get("prompt"))
         batch = observation_to_batch(obs, task=str(task) if task is not None else None)
         t0 = time.perf_counter()
+        # a client may fix the sampling noise (robo.seed): then the chunk is a function of the
+        # observation alone, so chunks requested one after another agree on their mode
+        generator = torch.Generator().manual_seed(int(request["robo.seed"])) if "robo.seed" in request \
+            else self.generator
         prefix = request.get("robo.prefix")
         if prefix is not None and self.rtc and len(prefix):
-            prefix = np.asarray(prefix, np.float32)
+            prefix = np.array(prefix, np.float32)  # a writable copy of the frame's bytes
             if prefix.ndim != 2 or prefix.shape[1] != self.policy.action_dim:
                 raise protocol.ProtocolError(f"robo.prefix: expected (n, {self.policy.action_dim}) actions")
             delay = int(request.get("robo.delay", len(prefix)))
-            chunk = self.policy.predict_guided(batch, torch.from_numpy(prefix[None]), delay, self.generator)
+            chunk = self.policy.predict_guided(batch, torch.from_numpy(prefix[None]), delay, generator,
+                                                guidance=self.rtc_guidance)
         else:
-            chunk = self.policy.predict_action_chunk(batch, self.generator)
+            chunk = self.policy.predict_action_chunk(batch, generator)
         reply: dict[str, Any] = {"actions": chunk[0].cpu().numpy().astype(np.float32)}
         if "robo.timestep" in request:
             reply["robo.timestep"] = int(request["robo.timestep"])
             reply["robo.infer_ms"] = (time.perf_counter() - t0) * 1000.0
+        if "robo.id" in request:
+            reply["robo.id"] = int(request["robo.id"])
         return reply
+
+
+async def _send(ws, frame: bytes) -> None:
+    try:
+        await ws.send(frame)
+    except Exception:  # noqa: BLE001 - the client left while its reply was on the way
+        pass
 
 
 class PolicyServer:
@@ -132,9 +152,11 @@ class PolicyServer:
             except Exception as exc:  # noqa: BLE001 - one request's failure is that client's error frame
                 await ws.send(f"error: inference failed ({type(exc).__name__}: {exc})")
                 continue
-            if self.extra_latency_s:
-                await asyncio.sleep(self.extra_latency_s)  # the benchmark's injected network delay
-            await ws.send(protocol.pack(reply))
+            if self.extra_latency_s:  # injected network delay: it delays this reply, not the next request
+                frame = protocol.pack(reply)
+                loop.call_later(self.extra_latency_s, lambda f=frame: asyncio.ensure_future(_send(ws, f)))
+            else:
+                await ws.send(protocol.pack(reply))
             self.served += 1
 
     async def serve(self, ready: asyncio.Event | None = None, stop: asyncio.Event | None = None) -> None:
@@ -146,3 +168,28 @@ class PolicyServer:
             if ready is not None:
                 ready.set()
             await (stop.wait() if stop is not None else asyncio.Future())
+
+
+def serve(checkpoint: str | Path, options) -> dict[str, Any]:
+    """`robo deploy serve`: serve the checkpoint until interrupted (Ctrl-C)."""
+    from robo.console import console
+
+    service = InferenceService(checkpoint, rtc_guidance=options.rtc_guidance)
+    server = PolicyServer(service, options.host, options.port, options.token, int(options.max_frame_mb * 2**20),
+                          options.extra_latency_ms)
+
+    async def main() -> None:
+        ready = asyncio.Event()
+        task = asyncio.create_task(server.serve(ready))
+        await ready.wait()
+        meta = service.metadata()
+        console.print(f"serving {meta['policy']} ({checkpoint}, step {meta['robo']['step']}) at "
+                      f"ws://{server.host}:{server.port}; chunk {meta['chunk_length']}, real-time chunking "
+                      f"{'yes' if service.rtc else 'no'}; Ctrl-C stops")
+        await task
+
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        pass
+    return {"requests_served": server.served}

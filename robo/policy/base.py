@@ -39,15 +39,16 @@ def _numel(shape) -> int:
 
 def observation_to_batch(obs: Mapping[str, Any], device: torch.device | str = "cpu",
                          task: str | None = None) -> dict[str, Any]:
-    """One env observation (numpy, images uint8 HxWx3) -> a batch of one for the policy."""
+    """One env observation, or a window of them (numpy, images uint8 [T,] H x W x 3) -> a batch of
+    one for the policy."""
     out: dict[str, Any] = {}
     for key, value in obs.items():
         if not key.startswith("observation."):
             continue
-        t = torch.as_tensor(np.asarray(value))
+        t = torch.from_numpy(np.array(value))  # a copy: frames off the wire are read-only
         if key.startswith(IMAGE_PREFIX):
-            t = t.permute(2, 0, 1).float().div_(255.0)
-        out[key] = t.float().unsqueeze(0).to(device)
+            t = t.movedim(-1, -3).float().div_(255.0)
+        out[key] = t.float().unsqueeze(0).to(device)  # (1, [T,] ...): one frame or a window
     if task is not None:
         out["task"] = [task]
     return out
@@ -107,6 +108,14 @@ class Policy(nn.Module):
     @property
     def device(self) -> torch.device:
         return next(self.parameters()).device
+
+    # ---- what a checkpoint records beyond the weights ---------------------------------------------
+    def extra_config(self) -> dict[str, Any]:
+        """JSON the checkpoint keeps for this policy (e.g. a frozen encoder's identity)."""
+        return {}
+
+    def check_extra_config(self, extra: Mapping[str, Any], where: str) -> None:
+        """Refuse a checkpoint whose recorded extra config this build does not match."""
 
     # ---- observations ----------------------------------------------------------------------------
     def _frame_ndim(self, key: str) -> int:

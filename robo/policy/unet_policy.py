@@ -62,12 +62,18 @@ class UNetChunkPolicy(Policy):
         raise NotImplementedError
 
     def predict_guided(self, obs, prefix: torch.Tensor, delay: int, generator: torch.Generator | None = None,
-                       max_guidance: float = 5.0) -> torch.Tensor:
+                       guidance: str = "estimate", max_guidance: float = 5.0) -> torch.Tensor:
         """Real-time chunking (Black et al. 2025): a chunk continuing the `prefix` of actions already
         queued ((B, n, A), from the current step on). Its first `delay` actions, executed before this
         chunk can arrive, are frozen to the prefix; the rest of the prefix guides sampling with
-        weights decaying to 0 (pseudo-inverse guidance through the reference U-Net), so the chunk
-        boundary does not jump. Returns (B, chunk_length, A) actions."""
+        weights decaying to 0, so the chunk boundary does not jump. Returns (B, chunk_length, A).
+
+        guidance "gradient" is the paper's pseudo-inverse guidance: a vector-Jacobian product
+        through the reference U-Net at every step (about 4x plain sampling on a CPU). "estimate"
+        takes that Jacobian as the identity: each step's clean-chunk estimate is pulled towards the
+        prefix by the same weights, on the fast sampler, at the cost of plain sampling."""
+        if guidance not in ("estimate", "gradient"):
+            raise ValueError(f"guidance {guidance!r}: use estimate or gradient")
         was_training = self.training
         self.eval()
         try:
@@ -78,22 +84,40 @@ class UNetChunkPolicy(Policy):
             target, weights = self._guide(self.normalizer.normalize("action", prefix), delay)
             b = cond.shape[0]
             x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator, device=cond.device)
-            for k, t in enumerate(self.inference_times()):
-                x = x.detach().requires_grad_(True)
-                with torch.enable_grad():
-                    estimate = self.estimate(k, x, self.unet(x, torch.full((b,), t, device=x.device), cond))
-                    (grad,) = torch.autograd.grad(estimate, x, (target - estimate.detach()) * weights)
-                tau = min(max(self.progress(k), 1e-3), 1 - 1e-3)
-                r2 = (1 - tau) ** 2 / (tau**2 + (1 - tau) ** 2)
-                beta = min(max_guidance, (1 - tau) / (tau * r2))
-                with torch.no_grad():
-                    x = self.step_from_estimate(k, x.detach(), estimate.detach() + beta * grad)
-            chunk = self.normalizer.unnormalize("action", x.detach()[:, self.config.n_obs_steps - 1:])
+            if guidance == "estimate":
+                x = self._estimate_guided(x, cond, target, weights)
+            else:
+                x = self._gradient_guided(x, cond, target, weights, max_guidance)
+            chunk = self.normalizer.unnormalize("action", x[:, self.config.n_obs_steps - 1:])
             frozen = min(delay, prefix.shape[1], chunk.shape[1])
             chunk[:, :frozen] = prefix[:, :frozen]
             return chunk
         finally:
             self.train(was_training)
+
+    def _estimate_guided(self, x, cond, target, weights):
+        if self._sampler is None:
+            self._sampler = FastUNet(self.unet)
+        times = torch.tensor(self.inference_times(), device=cond.device)
+        with torch.inference_mode():
+            for k, films in enumerate(self._sampler.films(times, cond)):
+                estimate = self.estimate(k, x, self._sampler.denoise(x, films))
+                x = self.step_from_estimate(k, x, estimate + weights * (target - estimate))
+        return x.clone()
+
+    def _gradient_guided(self, x, cond, target, weights, max_guidance):
+        b = cond.shape[0]
+        for k, t in enumerate(self.inference_times()):
+            x = x.detach().requires_grad_(True)
+            with torch.enable_grad():
+                estimate = self.estimate(k, x, self.unet(x, torch.full((b,), t, device=x.device), cond))
+                (grad,) = torch.autograd.grad(estimate, x, (target - estimate.detach()) * weights)
+            tau = min(max(self.progress(k), 1e-3), 1 - 1e-3)
+            r2 = (1 - tau) ** 2 / (tau**2 + (1 - tau) ** 2)
+            beta = min(max_guidance, (1 - tau) / (tau * r2))
+            with torch.no_grad():
+                x = self.step_from_estimate(k, x.detach(), estimate.detach() + beta * grad)
+        return x.detach()
 
     def _guide(self, prefix: torch.Tensor, delay: int) -> tuple[torch.Tensor, torch.Tensor]:
         """The prefix laid over the internal chunk (which starts n_obs_steps - 1 before now) and its

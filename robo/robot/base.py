@@ -41,6 +41,10 @@ class Robot(ABC):
     def get_observation(self) -> dict[str, np.ndarray]: ...
 
     @abstractmethod
+    def read_joints(self) -> np.ndarray:
+        """Present joint positions, in the units and order of actions (what holding still sends)."""
+
+    @abstractmethod
     def send_action(self, action: np.ndarray) -> np.ndarray:
         """Command absolute joint positions; returns what was actually sent (clipped, quantised)."""
 

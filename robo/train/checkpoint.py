@@ -154,6 +154,7 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
     config = {
         "format": FORMAT, "policy": to_dict(policy.config), "features": policy.features, "fps": fps,
         "step": step, "dataset": dict(dataset or {}), "train": dict(train or {}),
+        "policy_extra": policy.extra_config(),  # e.g. a frozen encoder's identity, checked on load
         "files": {p.name: p.stat().st_size for p in sorted(tmp.iterdir())},
     }
     (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))
@@ -312,6 +313,7 @@ def load_policy(directory: str | Path, device: str | torch.device = "cpu"):
     if missing or unexpected:
         raise RoboError(f"{path}: weights do not match the policy config (missing {missing[:3]}, "
                         f"unexpected {unexpected[:3]})")
+    policy.check_extra_config(config.get("policy_extra", {}), str(directory / CONFIG))
     policy.checkpoint_info = {k: config.get(k) for k in ("fps", "step", "dataset", "train")}
     policy.checkpoint_path = directory
     return policy.to(device).eval()

@@ -65,7 +65,8 @@ def test_a_yaml_that_leaves_a_field_out_fails_naming_it(tmp_path):
 
 
 def test_each_stage_schema_is_its_own_node():
-    assert set(stage_schemas()) == {"annotate", "calibrate", "eval", "record", "report", "stats", "train", "validate"}
+    assert set(stage_schemas()) == {"annotate", "calibrate", "deploy", "eval", "record", "report", "stats", "train",
+                                    "validate"}
     assert set(KINDS) == {"env", "robot", "teleop", "policy"}
 
 
@@ -140,8 +141,9 @@ def test_library_entries_are_named_after_their_verb():
 
     for name, stage in stages().items():
         source = inspect.getsource(stage.fn)
-        verb = {"eval": "evaluate"}.get(name, name)
-        assert f"import {verb}" in source or f" {verb}(" in source, name
+        # a stage with actions (deploy serve | run | bench) has one entry per action
+        for verb in stage.actions or [{"eval": "evaluate"}.get(name, name)]:
+            assert f"import {verb}" in source or f" {verb}(" in source, (name, verb)
 
 
 @pytest.mark.parametrize(("override", "key"), [

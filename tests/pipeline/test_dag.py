@@ -25,6 +25,9 @@ TINY = [
     "eval.workers=1",
     "eval.videos=1",
     "eval.overlay_demos=3",
+    "deploy.episodes=1",
+    "deploy.latencies_ms=[0,100]",
+    "deploy.episode_seconds=1",
 ]
 
 
@@ -81,6 +84,14 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     for policy in ("bc", "act", "diffusion", "flow"):
         assert f"| {policy} |" in table
     assert (repo / paths["report"] / "success.png").is_file()
+    deployment = repo / paths["deployment"]
+    table = json.loads((deployment / "metrics.json").read_text())
+    assert set(table) == {f"{m}@{lat}ms" for m in ("sync", "async", "async_rtc") for lat in (0, 100)}
+    assert all(row["episodes"] == 1 and 0 <= row["idle_share"] <= 1 and row["rtt_ms_p50"] > 0
+               for row in table.values())
+    assert table["sync@100ms"]["rtt_ms_p50"] >= 100  # the injected delay is in the round trip
+    assert len((deployment / "episodes.jsonl").read_text().splitlines()) == 6
+    assert (deployment / "latency.png").stat().st_size > 10_000
     shown = _dvc(repo, "metrics", "show", "--json")
     assert "success_rate" in shown.stdout
 
@@ -91,7 +102,8 @@ def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
     stages = {r.data.tags["robo.dvc_stage"] for r in runs}
-    assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@flow", "report"} <= stages
+    assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@flow", "report",
+            "deploy"} <= stages
     groups = {r.data.tags.get("robo.group") for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-")
 

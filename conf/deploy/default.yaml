@@ -1,0 +1,19 @@
+action: serve
+policy: diffusion          # the pipeline's deploy stage serves paths.checkpoints/<this>
+host: 127.0.0.1
+port: 8000
+token: null
+max_frame_mb: 16.0
+mode: async
+chunk_threshold: 0.5
+similarity: 0.01
+aggregate: weighted_average
+rtc: false
+rtc_guidance: estimate
+deadline_ms: 1000.0
+episodes: 3
+seed: 300000
+extra_latency_ms: 0.0
+latencies_ms: [0.0, 300.0]   # the pipeline's quick check; benchmarks/deploy_latency.py runs 0, 100, 300, 600
+modes: [sync, async, async_rtc]
+episode_seconds: 10.0        # sync at 300 ms waits about half the time: more than obstacle's 4 s
