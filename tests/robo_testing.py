@@ -22,6 +22,8 @@ TINY = {
                 latent_dim=8, horizon=8, n_action_steps=4),
     "diffusion": dict(down_dims=[16, 32], time_embed_dim=16, horizon=8, n_action_steps=4),
     "flow": dict(down_dims=[16, 32], time_embed_dim=16, horizon=8, n_action_steps=4),
+    "vla": dict(dim_model=32, n_heads=2, dim_feedforward=64, n_prefix_layers=1, n_expert_layers=1, image_grid=2,
+                horizon=8, n_action_steps=4),
 }
 
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from robo.dataset.features import is_image
 
-NAMES = ["act", "bc", "diffusion", "flow"]
+NAMES = ["act", "bc", "diffusion", "flow", "vla"]
 
 
 def table_stats(features: dict) -> dict:

@@ -61,6 +61,7 @@ def test_loss_and_chunk_shapes(name, cameras):
     assert policy.chunk_length == (8 if name in ("bc", "act") else 8 - cfg.n_obs_steps + 1)
     # a window of frames is accepted as well as a single frame
     window = {k: v.unsqueeze(1).repeat(1, 3, *[1] * (v.ndim - 1)) for k, v in obs.items() if k != "task"}
+    window["task"] = obs["task"]
     assert policy.predict_action_chunk(window).shape == chunk.shape
 
 
@@ -77,7 +78,7 @@ def test_select_action_queue(name, monkeypatch):
 
     monkeypatch.setattr(policy, "predict_action_chunk", spy)
     states = [torch.full((1, 4), float(i)) for i in range(9)]
-    actions = [policy.select_action({"observation.state": s}) for s in states]
+    actions = [policy.select_action({"observation.state": s, "task": ["go"]}) for s in states]
     assert all(a.shape == (1, 3) for a in actions)
     assert len(calls) == 3  # a chunk every n_action_steps = 4 calls
     # the window handed to the chunk predictor is the last n_obs_steps frames
@@ -87,7 +88,7 @@ def test_select_action_queue(name, monkeypatch):
     if cfg.n_obs_steps == 2:
         assert second[0, 0, 0] == 3.0
     policy.reset()
-    policy.select_action({"observation.state": states[0]})
+    policy.select_action({"observation.state": states[0], "task": ["go"]})
     assert len(calls) == 4
 
 

@@ -1,0 +1,171 @@
+"""vla: prefix = [state token, 4x4 cells per camera, instruction tokens] through a small
+transformer; the action expert is a flow-matching transformer over the chunk's action tokens.
+
+Flow convention as `flow`: tau = 0 is noise, tau = 1 the chunk; x_tau = tau a + (1 - tau) eps,
+the expert predicts the velocity a - eps; training times tau = time_max (1 - Beta(1.5, 1)) weight
+the noisy end; inference integrates num_inference_steps Euler steps. The prefix is computed once
+per chunk and reused by every step (it does not depend on tau).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from robo.errors import RoboError
+from robo.policy.base import Policy
+from robo.policy.language import LanguageEncoder
+
+
+def time_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:
+    """(B,) times in [0, 1] -> (B, dim) sinusoidal features."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(10000.0) * torch.arange(half, device=t.device) / max(1, half - 1))
+    angles = 1000.0 * t[:, None] * freqs[None]
+    return torch.cat([angles.sin(), angles.cos()], -1)
+
+
+class VLAPolicy(Policy):
+    name = "vla"
+
+    def __init__(self, config, features, stats, *, load_pretrained: bool = True):
+        super().__init__(config, features, stats, load_pretrained=load_pretrained)
+        d = config.dim_model
+        self.language = LanguageEncoder(config.encoder, config.max_tokens)  # frozen: not a submodule
+        self.lang_in = nn.Linear(self.language.dim, d)
+        self.state_in = nn.Linear(self.state_dim, d) if self.state_dim else None
+        if self.image_encoder is not None:
+            c = self.image_encoder.map_shape[0]
+            g = config.image_grid
+            self.image_in = nn.Conv2d(c, d, 1)
+            self.image_pos = nn.Parameter(torch.randn(1, len(self.image_keys) * g * g, d) * 0.02)
+        self.kind = nn.Parameter(torch.randn(3, d) * 0.02)  # state / image / language token types
+        layer = nn.TransformerEncoderLayer(d, config.n_heads, config.dim_feedforward, config.dropout,
+                                           activation="gelu", batch_first=True, norm_first=True)
+        self.prefix = (nn.TransformerEncoder(layer, config.n_prefix_layers, enable_nested_tensor=False)
+                       if config.n_prefix_layers else None)
+        self.action_in = nn.Linear(self.action_dim, d)
+        self.time_in = nn.Sequential(nn.Linear(d, d), nn.SiLU(), nn.Linear(d, d))
+        self.action_pos = nn.Parameter(torch.randn(1, config.horizon, d) * 0.02)
+        expert = nn.TransformerDecoderLayer(d, config.n_heads, config.dim_feedforward, config.dropout,
+                                            activation="gelu", batch_first=True, norm_first=True)
+        self.expert = nn.TransformerDecoder(expert, config.n_expert_layers)
+        self.expert_norm = nn.LayerNorm(d)
+        self.velocity = nn.Linear(d, self.action_dim)
+        self.register_buffer("causal", torch.triu(torch.full((config.horizon, config.horizon), -math.inf), 1),
+                             persistent=False)
+
+    # ---- what the checkpoint records about the frozen encoder -----------------------------------
+    def extra_config(self) -> dict:
+        return {"language": self.language.identity}
+
+    def check_extra_config(self, extra: dict, where: str) -> None:
+        if "language" not in extra:
+            raise RoboError(f"{where}: a vla checkpoint without its language encoder's identity")
+        self.language.check_identity(extra["language"], where)
+
+    # ---- the prefix ----------------------------------------------------------------------------
+    def _tasks(self, batch, b: int) -> list[str]:
+        tasks = batch.get("task") if hasattr(batch, "get") else None
+        if tasks is None:
+            raise RoboError("vla reads the instruction (the dataset's tasks): this batch has no 'task'; "
+                            "annotate the dataset (robo annotate) or record with env.task set")
+        if isinstance(tasks, str):
+            tasks = [tasks] * b
+        if len(tasks) != b:
+            raise RoboError(f"vla: {len(tasks)} instructions for a batch of {b}")
+        return [str(t) for t in tasks]
+
+    def encode_prefix(self, nobs, batch) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, P, d) prefix tokens and their (B, P) padding mask (True: padding)."""
+        ref = next(iter(nobs.values()))
+        b = ref.shape[0]
+        tokens, pads = [], []
+        if self.state_in is not None:
+            state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1)
+            tokens.append(self.state_in(state)[:, None] + self.kind[0])
+        if self.image_encoder is not None:
+            g = self.config.image_grid
+            cells = []
+            for key in self.image_keys:
+                fmap = F.adaptive_avg_pool2d(self.image_encoder.feature_map(nobs[key][:, -1]), g)
+                cells.append(self.image_in(fmap).flatten(2).transpose(1, 2))
+            tokens.append(torch.cat(cells, 1) + self.image_pos + self.kind[1])
+        n_fixed = sum(t.shape[1] for t in tokens)
+        pads.append(torch.zeros(b, n_fixed, dtype=torch.bool, device=ref.device))
+        lang, mask = self.language(self._tasks(batch, b))
+        tokens.append(self.lang_in(lang.to(ref.device)) + self.kind[2])
+        pads.append(~mask.to(ref.device))
+        x, pad = torch.cat(tokens, 1), torch.cat(pads, 1)
+        if self.prefix is not None:
+            x = self.prefix(x, src_key_padding_mask=pad)
+        return x, pad
+
+    # ---- the action expert ---------------------------------------------------------------------
+    def velocity_of(self, x: torch.Tensor, tau: torch.Tensor, prefix: torch.Tensor, pad: torch.Tensor):
+        h = self.action_in(x) + self.action_pos[:, : x.shape[1]]
+        h = h + self.time_in(time_embedding(tau, self.config.dim_model))[:, None]
+        h = self.expert(h, prefix, tgt_mask=self.causal[: x.shape[1], : x.shape[1]], memory_key_padding_mask=pad)
+        return self.velocity(self.expert_norm(h))
+
+    def loss(self, nobs, action, mask, batch):
+        b = action.shape[0]
+        prefix, pad = self.encode_prefix(nobs, batch)
+        beta = torch.distributions.Beta(self.config.time_beta_alpha, self.config.time_beta_beta)
+        tau = (self.config.time_max * (1 - beta.sample((b,)))).to(action.device)
+        noise = torch.randn_like(action)
+        x = tau[:, None, None] * action + (1 - tau[:, None, None]) * noise
+        err = (self.velocity_of(x, tau, prefix, pad) - (action - noise)) ** 2
+        loss = self.masked_mean(err, mask)
+        return loss, {"mse": loss.detach()}
+
+    def _times(self) -> list[float]:
+        k = self.config.num_inference_steps
+        return [i / k for i in range(k)]
+
+    def predict_normalized(self, nobs, batch, generator):
+        prefix, pad = self.encode_prefix(nobs, batch)
+        b, k = prefix.shape[0], self.config.num_inference_steps
+        x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
+        for t in self._times():
+            x = x + self.velocity_of(x, torch.full((b,), t, device=x.device), prefix, pad) / k
+        return x
+
+    def predict_guided(self, obs, prefix_actions: torch.Tensor, delay: int, generator: torch.Generator | None = None,
+                       guidance: str = "estimate") -> torch.Tensor:
+        """Real-time chunking (deploy.rtc): the first `delay` actions frozen to the queued
+        `prefix_actions` ((B, n, A)), the rest of the overlap pulled towards them through each
+        step's clean-chunk estimate x + (1 - tau) v (estimate guidance; see UNetChunkPolicy)."""
+        if guidance != "estimate":
+            raise RoboError(f"vla supports deploy.rtc_guidance=estimate, not {guidance!r}")
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.inference_mode():
+                nobs = self.normalize_obs(obs)
+                prefix, pad = self.encode_prefix(nobs, obs)
+                queued = prefix_actions.to(prefix.device).float()
+                target = torch.zeros(queued.shape[0], self.config.horizon, self.action_dim, device=prefix.device)
+                n = min(queued.shape[1], self.config.horizon)
+                target[:, :n] = self.normalizer.normalize("action", queued[:, :n])
+                weights = torch.zeros(self.config.horizon, device=prefix.device)
+                for j in range(n):  # Black et al.'s soft mask: 1 while frozen, then decaying to 0
+                    c = 1.0 if j < delay else (n - j) / (n - delay + 1)
+                    weights[j] = 1.0 if j < delay else c * (math.e ** c - 1) / (math.e - 1)
+                weights = weights[None, :, None]
+                b, k = prefix.shape[0], self.config.num_inference_steps
+                x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
+                for t in self._times():
+                    v = self.velocity_of(x, torch.full((b,), t, device=x.device), prefix, pad)
+                    estimate = x + (1 - t) * v
+                    estimate = estimate + weights * (target - estimate)
+                    x = x + (estimate - x) / ((1 - t) * k)
+                chunk = self.normalizer.unnormalize("action", x)
+                frozen = min(delay, queued.shape[1], chunk.shape[1])
+                chunk[:, :frozen] = queued[:, :frozen]
+                return chunk.clone()
+        finally:
+            self.train(was_training)

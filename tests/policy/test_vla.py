@@ -1,0 +1,121 @@
+"""vla: the frozen MiniLM encoder from the installed wheel, learning from the instruction alone,
+its checkpoint identity and its errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from robo_testing import tiny_policy
+
+from robo.errors import RoboError
+from robo.policy import make_policy
+from robo.policy.language import LanguageEncoder, model_dir
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    return LanguageEncoder("all-MiniLM-L6-v2")
+
+
+def test_minilm_from_the_wheel_ranks_paraphrases_like_the_published_model(encoder):
+    for anchor, paraphrase, unrelated in [
+        ("pass the post on the left", "go around the obstacle on its left side", "the weather is sunny today"),
+        ("put the green cube on the left pad", "place the green block onto the left target", "a cat sleeps"),
+        ("a man is eating food", "someone is having a meal", "the car is parked outside")]:
+        v = encoder.sentence([anchor, paraphrase, unrelated])
+        assert v[0] @ v[1] > v[0] @ v[2] + 0.2, anchor
+    # the figure the issue quotes: pooled vectors of opposite instructions are nearly parallel
+    v = encoder.sentence(["open the drawer", "close the drawer"])
+    assert float(v[0] @ v[1]) == pytest.approx(0.905, abs=0.005)
+
+
+def test_tokenizer_ids_are_the_wheel_vocabulary(encoder):
+    vocab = (model_dir("all-MiniLM-L6-v2") / "vocab.txt").read_text().splitlines()
+    ids = encoder.token_ids("put the green cube on the left pad")
+    assert [vocab[i] for i in ids] == ["[CLS]", "put", "the", "green", "cube", "on", "the", "left", "pad", "[SEP]"]
+
+
+def test_own_bert_agrees_with_transformers(encoder):
+    transformers = pytest.importorskip("transformers")
+    ref = transformers.BertModel.from_pretrained(str(model_dir("all-MiniLM-L6-v2"))).eval()
+    text = "go around it on its right side"
+    ids = torch.tensor([encoder.token_ids(text)])
+    with torch.no_grad():
+        want = ref(input_ids=ids).last_hidden_state
+    got, mask = encoder([text])
+    assert mask.all() and torch.allclose(got, want, atol=1e-4)
+
+
+STATE = {"observation.state": {"dtype": "float32", "shape": [1]}, "action": {"dtype": "float32", "shape": [1]}}
+STATS = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in STATE}
+WORDS = {"go left": -1.0, "go right": 1.0}
+
+
+def _train(name: str, steps: int = 250):
+    """The state is always 0; the chunk is all -1 for "go left", all +1 for "go right"."""
+    torch.manual_seed(0)
+    cfg = tiny_policy(name, cameras=[])
+    policy = make_policy(cfg, STATE, STATS)
+    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+    b = 64
+    for _ in range(steps):
+        which = torch.randint(0, 2, (b,))
+        tasks = [list(WORDS)[i] for i in which]
+        sign = torch.tensor([WORDS[t] for t in tasks]).view(b, 1, 1)
+        batch = {"observation.state": torch.zeros(b, cfg.n_obs_steps, 1), "action": sign.expand(b, cfg.horizon, 1),
+                 "task": tasks}
+        loss, _ = policy.compute_loss(batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    right = 0
+    for task, sign in WORDS.items():
+        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
+        chunks = policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))
+        right += int((torch.sign(chunks[:, :, 0].mean(1)) == sign).sum())
+    return right / 200
+
+
+def test_vla_follows_an_instruction_the_no_task_control_cannot_read():
+    assert _train("vla") >= 0.95
+    assert _train("flow") <= 0.7  # no task input: a side at random, whatever it is told
+
+
+def test_checkpoint_records_the_encoder_and_loading_checks_it(tmp_path):
+    from robo.train.checkpoint import load_policy, save_checkpoint
+
+    policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
+    save_checkpoint(tmp_path / "c", policy, stats=STATS, fps=30, step=1)
+    config = json.loads((tmp_path / "c" / "config.json").read_text())
+    identity = config["policy_extra"]["language"]
+    assert identity["encoder"] == "all-MiniLM-L6-v2" and identity["dim"] == 384
+    assert len(identity["weights_sha256"]) == 16
+    assert not any(k.startswith("language") for k in policy.state_dict())  # frozen weights are not saved
+    back = load_policy(tmp_path / "c")
+    obs = {"observation.state": torch.zeros(1, 1), "task": ["go left"]}
+    g = torch.Generator
+    assert torch.equal(back.predict_action_chunk(obs, g().manual_seed(0)),
+                       policy.eval().predict_action_chunk(obs, g().manual_seed(0)))
+    identity["weights_sha256"] = "0" * 16
+    (tmp_path / "c" / "config.json").write_text(json.dumps(config))
+    with pytest.raises(RoboError, match="weights_sha256"):
+        load_policy(tmp_path / "c")
+
+
+def test_errors_name_the_problem(tmp_path):
+    with pytest.raises(RoboError, match="policy.language.encoder 'no/such/dir'"):
+        LanguageEncoder("no/such/dir")
+    folder = tmp_path / "bert"
+    folder.mkdir()
+    for name in ("config.json", "model.safetensors"):
+        (folder / name).write_bytes((model_dir("all-MiniLM-L6-v2") / name).read_bytes())
+    with pytest.raises(RoboError, match="lacks \\['tokenizer.json'\\]"):
+        LanguageEncoder(str(folder))
+    (folder / "tokenizer.json").write_text("{not a tokenizer")
+    with pytest.raises(RoboError, match="not a tokenizers file"):
+        LanguageEncoder(str(folder))
+    policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
+    with pytest.raises(RoboError, match="has no 'task'"):
+        policy.compute_loss({"observation.state": torch.zeros(2, 1, 1), "action": torch.zeros(2, 8, 1)})
