@@ -1,37 +1,11 @@
-"""Checkpoints and servers for the deploy tests: untrained tiny policies (weights do not matter
-to the transport), a calibrated sim robot, servers on free loopback ports."""
+"""Fixtures of the deploy tests: untrained tiny policies (weights do not matter to the
+transport), a calibrated sim robot, servers on free loopback ports."""
 
 from __future__ import annotations
 
-import asyncio
-import threading
-
-import numpy as np
 import pytest
-from robo_testing import config, preset, run_stage, tiny_policy
-
-OBSTACLE = {"observation.state": {"dtype": "float32", "shape": [4], "names": None},
-            "action": {"dtype": "float32", "shape": [2], "names": None}}
-CAMERAS = {"observation.state": {"dtype": "float32", "shape": [6], "names": None},
-           "action": {"dtype": "float32", "shape": [6], "names": None},
-           **{f"observation.images.{c}": {"dtype": "video", "shape": [96, 96, 3], "names": None}
-              for c in ("top", "wrist")}}
-
-
-def stats_for(features: dict) -> dict:
-    out = {}
-    for key, ft in features.items():
-        shape = (3, 1, 1) if key.startswith("observation.images.") else tuple(ft["shape"])
-        out[key] = {"mean": np.zeros(shape), "std": np.ones(shape), "min": -np.ones(shape), "max": np.ones(shape)}
-    return out
-
-
-def checkpoint(folder, name: str, features: dict, **values):
-    from robo.train.checkpoint import save_checkpoint
-
-    policy = tiny_policy(name, **values).build(features, stats_for(features))
-    save_checkpoint(folder, policy, stats=stats_for(features), fps=30, step=1)
-    return folder
+from deploy_helpers import CAMERAS, OBSTACLE, Running, checkpoint
+from robo_testing import config, run_stage
 
 
 @pytest.fixture(scope="session")
@@ -40,39 +14,6 @@ def ckpt(tmp_path_factory):
     return {"diffusion": checkpoint(root / "diffusion", "diffusion", OBSTACLE, cameras=[]),
             "bc": checkpoint(root / "bc", "bc", OBSTACLE, cameras=[]),
             "cameras": checkpoint(root / "cameras", "bc", CAMERAS)}
-
-
-class Running:
-    """A PolicyServer on its own event loop thread (a port picked by the OS)."""
-
-    def __init__(self, checkpoint, port: int = 0, host: str = "127.0.0.1", **kw):
-        from robo.deploy.server import InferenceService, PolicyServer
-
-        self.server = PolicyServer(InferenceService(checkpoint), host, port, **kw)
-        self.loop = asyncio.new_event_loop()
-        ready = threading.Event()
-
-        def main():
-            asyncio.set_event_loop(self.loop)
-            self.stop = asyncio.Event()
-            started = asyncio.Event()
-
-            async def go():
-                task = asyncio.ensure_future(self.server.serve(started, self.stop))
-                await started.wait()
-                ready.set()
-                await task
-
-            self.loop.run_until_complete(go())
-
-        self.thread = threading.Thread(target=main, daemon=True)
-        self.thread.start()
-        assert ready.wait(60), "server did not start"
-        self.port = self.server.port
-
-    def close(self):
-        self.loop.call_soon_threadsafe(self.stop.set)
-        self.thread.join(10)
 
 
 @pytest.fixture
@@ -96,6 +37,3 @@ def robot_cfg(tmp_path_factory):
     cfg = config(tmp, "env=obstacle", "env.episode_seconds=6", "env.terminate_on_collision=false")
     run_stage("calibrate", cfg)
     return cfg, tmp / "cal"
-
-
-__all__ = ["CAMERAS", "OBSTACLE", "Running", "checkpoint", "preset", "stats_for"]

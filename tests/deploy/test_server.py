@@ -13,7 +13,7 @@ import urllib.request
 import msgpack
 import numpy as np
 import pytest
-from conftest import Running
+from deploy_helpers import Running
 
 from robo.deploy import protocol
 from robo.deploy.client import PolicyClient, ServerError
