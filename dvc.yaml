@@ -165,31 +165,35 @@ stages:
           y: success_rate
           template: bar_horizontal
 
-  # Asynchronous inference in simulation: deploy.policy's checkpoint behind the policy server, the
+  # Asynchronous inference in simulation, per policy: its checkpoint behind the policy server, the
   # robot client's control loop at the task's rate, sync vs async vs async + real-time chunking under
   # deploy.latencies_ms of injected latency (benchmarks/deploy_latency.py runs the full table).
   deploy:
-    cmd: >-
-      robo deploy --params params.yaml deploy.action=bench
-      paths.checkpoint=${paths.checkpoints}/${deploy.policy}
-    deps:
-      - ${paths.checkpoints}/${deploy.policy}
-      - ${paths.calibration}
-      - stages/deploy.py
-      - robo/atomic.py
-      - robo/dataset
-      - robo/deploy
-      - robo/env
-      - robo/policy
-      - robo/robot
-      - robo/train
-    params:
-      - deploy
-      - env
-      - robot
-    outs:
-      - ${paths.deployment}/latency.png
-      - ${paths.deployment}/episodes.jsonl
-    metrics:
-      - ${paths.deployment}/metrics.json:
-          cache: false
+    foreach: ${pipeline.policies}
+    do:
+      cmd: >-
+        robo deploy --params params.yaml deploy.action=bench
+        paths.checkpoint=${paths.checkpoints}/${item}
+        paths.deployment=${paths.deployments}/${item}
+      deps:
+        - ${paths.checkpoints}/${item}
+        - ${paths.calibration}
+        - stages/deploy.py
+        - robo/atomic.py
+        - robo/dataset
+        - robo/deploy
+        - robo/env
+        - robo/eval
+        - robo/policy
+        - robo/robot
+        - robo/train
+      params:
+        - deploy
+        - env
+        - robot
+      outs:
+        - ${paths.deployments}/${item}/latency.png
+        - ${paths.deployments}/${item}/episodes.jsonl
+      metrics:
+        - ${paths.deployments}/${item}/metrics.json:
+            cache: false

@@ -11,10 +11,19 @@ paths:
   evaluations: reports/eval
   evaluation: reports/eval/diffusion
   report: reports/report
-  deployment: reports/deploy
+  deployments: reports/deploy
+  deployment: reports/deploy/diffusion
 env:
   name: obstacle
   task: move the hand to the goal
+  instructions:
+  - pass the post on the {expert_side}
+  - go around the obstacle on its {expert_side} side
+  - keep to the {expert_side} of the post
+  - take the {expert_side} way around the post
+  heldout_instructions:
+  - steer {expert_side} of the obstacle
+  - go past the pole on the {expert_side}
   fps: 30
   physics_substeps: 10
   episode_seconds: 4.0
@@ -103,6 +112,7 @@ pipeline:
   - act
   - diffusion
   - flow
+  - vla
 calibrate:
   overwrite: true
   min_range_ticks: 200
@@ -126,9 +136,13 @@ validate:
   calibration_margin: 0.0
   clear_quarantine: false
 annotate:
-  source: recorded
+  source: template
   file: null
-  template: null
+  templates:
+  - pass the post on the {expert_side}
+  - go around the obstacle on its {expert_side} side
+  - keep to the {expert_side} of the post
+  - take the {expert_side} way around the post
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -167,13 +181,13 @@ eval:
   videos: 3
   n_action_steps: null
   temporal_ensemble: null
+  instructions: both
   overlay_demos: 40
   device: cpu
 report:
   title: Policy comparison
 deploy:
   action: serve
-  policy: diffusion
   host: 127.0.0.1
   port: 8000
   token: null
@@ -185,11 +199,11 @@ deploy:
   rtc: false
   rtc_guidance: estimate
   deadline_ms: 1000.0
-  episodes: 3
+  instruction: null
+  episodes: 2
   seed: 300000
   extra_latency_ms: 0.0
   latencies_ms:
-  - 0.0
   - 300.0
   modes:
   - sync
@@ -352,3 +366,44 @@ policies:
     time_beta_beta: 1.0
     time_max: 0.999
     time_scale: 1000.0
+  vla:
+    name: vla
+    n_obs_steps: 1
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.0005
+    weight_decay: 0.0001
+    mask_padding: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    encoder: all-MiniLM-L6-v2
+    max_tokens: 24
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_prefix_layers: 2
+    n_expert_layers: 3
+    image_grid: 4
+    dropout: 0.0
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999

@@ -6,7 +6,10 @@ Prints the median and the 10th/90th percentiles in ms per `predict_action_chunk`
 diffusion/flow: the FastUNet sampler, built by the first call). Configs: conf/policy/<name>.yaml,
 except that diffusion/flow use the U-Net widths of --down-dims (default [64, 128, 256]: about
 4.5 M parameters, the size the goals are set for; 10 DDIM / Euler steps).
-Goals: diffusion and flow <= 30 ms, act <= 10 ms. The machine is shared: compare medians.
+vla: conf/policy/vla.yaml, the instruction encoded once and cached (as serving does); its
+parameters are counted as trainable and frozen (the MiniLM encoder).
+Goals: diffusion and flow <= 30 ms, act <= 10 ms, vla <= 40 ms (run with --threads 2). The
+machine is shared: compare medians.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import torch
 
 from robo.config import preset
 
-GOALS_MS = {"diffusion": 30.0, "flow": 30.0, "act": 10.0}
+GOALS_MS = {"diffusion": 30.0, "flow": 30.0, "act": 10.0, "vla": 40.0}
 
 
 def features(state_dim: int, action_dim: int) -> dict:
@@ -41,7 +44,7 @@ def build(name: str, state_dim: int, action_dim: int, down_dims: list[int]):
 
 
 def time_chunks(policy, repeats: int, state_dim: int) -> list[float]:
-    obs = {"observation.state": torch.randn(1, state_dim)}
+    obs = {"observation.state": torch.randn(1, state_dim), "task": ["pass the post on the left"]}
     gen = torch.Generator().manual_seed(0)
     for _ in range(3):  # warm-up: allocator, the sampler's weight layouts and buffers
         policy.predict_action_chunk(obs, gen)
@@ -61,7 +64,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="rounds, policies interleaved (load drifts)")
     ap.add_argument("--state-dim", type=int, default=10)
     ap.add_argument("--action-dim", type=int, default=7)
-    ap.add_argument("--policies", nargs="+", default=["diffusion", "flow", "act", "bc"])
+    ap.add_argument("--policies", nargs="+", default=["diffusion", "flow", "act", "bc", "vla"])
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     print(f"threads={args.threads} rounds={args.rounds} x repeats={args.repeats} state={args.state_dim} "
@@ -78,6 +81,10 @@ def main() -> None:
         best = min(statistics.median(r) for r in rounds)
         q = np.percentile(times, [10, 90])
         params = sum(p.numel() for p in policies[name].parameters()) / 1e6
+        language = getattr(policies[name], "language", None)
+        if language is not None:
+            frozen = sum(p.numel() for p in language.model.parameters()) / 1e6
+            print(f"{name}: {params:.2f}M trainable, {frozen:.2f}M frozen ({language.identity['encoder']})")
         goal = GOALS_MS.get(name)
         verdict = "" if goal is None else f"<= {goal:.0f} ms {'ok' if median <= goal else 'MISSED'}"
         print(f"{name:<10} {params:>7.2f}M {median:>7.2f}ms {best:>9.2f}ms {q[0]:>6.2f}ms {q[1]:>6.2f}ms  {verdict}")

@@ -24,6 +24,7 @@ defaults:
   - policy@policies.act: act
   - policy@policies.diffusion: diffusion
   - policy@policies.flow: flow
+  - policy@policies.vla: vla
   - _self_
 
 # Hydra's own settings; never part of params.yaml. Sweep folders are named by `robo`

@@ -1,4 +1,4 @@
-"""robo annotate annotate.source=template annotate.template='go {side} around the obstacle'
+"""robo annotate annotate.source=template "annotate.templates=['go {side} around the obstacle']"
 
 Sets each episode's natural-language task — as recorded, from a YAML/CSV file (episode → task)
 or from a template over the per-episode metadata the recorder saved — and writes a new dataset

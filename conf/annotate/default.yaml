@@ -1,3 +1,3 @@
-source: recorded
+source: template
 file: null
-template: null
+templates: ${env.instructions}   # the task's phrasings (eval also uses its held-out ones)

@@ -1,5 +1,4 @@
 action: serve
-policy: diffusion          # the pipeline's deploy stage serves paths.checkpoints/<this>
 host: 127.0.0.1
 port: 8000
 token: null
@@ -11,9 +10,10 @@ aggregate: weighted_average
 rtc: false
 rtc_guidance: estimate
 deadline_ms: 1000.0
-episodes: 3
+instruction: null
+episodes: 2
 seed: 300000
 extra_latency_ms: 0.0
-latencies_ms: [0.0, 300.0]   # the pipeline's quick check; benchmarks/deploy_latency.py runs 0, 100, 300, 600
+latencies_ms: [300.0]        # the pipeline's check, per policy; benchmarks/deploy_latency.py runs 0, 100, 300, 600
 modes: [sync, async, async_rtc]
 episode_seconds: 10.0        # sync at 300 ms waits about half the time: more than obstacle's 4 s

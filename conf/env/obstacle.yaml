@@ -1,5 +1,13 @@
 name: obstacle
 task: move the hand to the goal
+instructions:                    # {expert_side}: left or right, the side the expert takes
+  - pass the post on the {expert_side}
+  - go around the obstacle on its {expert_side} side
+  - keep to the {expert_side} of the post
+  - take the {expert_side} way around the post
+heldout_instructions:            # eval only
+  - steer {expert_side} of the obstacle
+  - go past the pole on the {expert_side}
 fps: 30
 physics_substeps: 10
 episode_seconds: 4.0

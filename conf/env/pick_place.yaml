@@ -1,5 +1,11 @@
 name: pick_place
 task: put the cube in the bin
+instructions:
+  - put the cube in the bin
+  - place the cube into the bin
+  - drop the cube in the bin
+heldout_instructions:
+  - move the block into the bin
 fps: 30
 physics_substeps: 10
 episode_seconds: 7.0

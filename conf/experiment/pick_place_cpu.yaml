@@ -14,6 +14,8 @@ train:
   batch_size: 32
 eval:
   episodes: 30
+pipeline:
+  policies: [bc, act, diffusion, flow]   # one task, one instruction: vla is compared on obstacle
 # Half-width camera encoders ([16, 32, 64] instead of [32, 64, 128]): diffusion's step on two
 # 96x96 cameras drops from 0.41 s to 0.22 s here, which buys 3000 steps for each policy.
 policies:

@@ -13,4 +13,5 @@ checkpoint: ${paths.checkpoints}/${policy.name}   # also <checkpoint>_metrics.js
 evaluations: ${paths.reports}/eval
 evaluation: ${paths.evaluations}/${policy.name}
 report: ${paths.reports}/report
-deployment: ${paths.reports}/deploy
+deployments: ${paths.reports}/deploy
+deployment: ${paths.deployments}/${policy.name}

@@ -1,2 +1,2 @@
 # The policies dvc.yaml trains, evaluates and compares (train@<p>, eval@<p>, the report's rows).
-policies: [bc, act, diffusion, flow]
+policies: [bc, act, diffusion, flow, vla]

@@ -163,27 +163,31 @@ stages:
         y: success_rate
     wdir: ../..
   deploy:
-    cmd: robo deploy --params pipelines/pick_place/params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${deploy.policy}
-    deps:
-    - ${paths.checkpoints}/${deploy.policy}
-    - ${paths.calibration}
-    - stages/deploy.py
-    - robo/atomic.py
-    - robo/dataset
-    - robo/deploy
-    - robo/env
-    - robo/policy
-    - robo/robot
-    - robo/train
-    metrics:
-    - ${paths.deployment}/metrics.json:
-        cache: false
-    outs:
-    - ${paths.deployment}/latency.png
-    - ${paths.deployment}/episodes.jsonl
-    params:
-    - pipelines/pick_place/params.yaml:
-      - deploy
-      - env
-      - robot
-    wdir: ../..
+    do:
+      cmd: robo deploy --params pipelines/pick_place/params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${item}
+        paths.deployment=${paths.deployments}/${item}
+      deps:
+      - ${paths.checkpoints}/${item}
+      - ${paths.calibration}
+      - stages/deploy.py
+      - robo/atomic.py
+      - robo/dataset
+      - robo/deploy
+      - robo/env
+      - robo/eval
+      - robo/policy
+      - robo/robot
+      - robo/train
+      metrics:
+      - ${paths.deployments}/${item}/metrics.json:
+          cache: false
+      outs:
+      - ${paths.deployments}/${item}/latency.png
+      - ${paths.deployments}/${item}/episodes.jsonl
+      params:
+      - pipelines/pick_place/params.yaml:
+        - deploy
+        - env
+        - robot
+      wdir: ../..
+    foreach: ${pipeline.policies}

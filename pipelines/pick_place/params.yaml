@@ -11,10 +11,17 @@ paths:
   evaluations: reports/pick_place/eval
   evaluation: reports/pick_place/eval/diffusion
   report: reports/pick_place/report
-  deployment: reports/pick_place/deploy
+  deployments: reports/pick_place/deploy
+  deployment: reports/pick_place/deploy/diffusion
 env:
   name: pick_place
   task: put the cube in the bin
+  instructions:
+  - put the cube in the bin
+  - place the cube into the bin
+  - drop the cube in the bin
+  heldout_instructions:
+  - move the block into the bin
   fps: 30
   physics_substeps: 10
   episode_seconds: 7.0
@@ -122,9 +129,12 @@ validate:
   calibration_margin: 0.0
   clear_quarantine: false
 annotate:
-  source: recorded
+  source: template
   file: null
-  template: null
+  templates:
+  - put the cube in the bin
+  - place the cube into the bin
+  - drop the cube in the bin
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -163,13 +173,13 @@ eval:
   videos: 3
   n_action_steps: null
   temporal_ensemble: null
+  instructions: both
   overlay_demos: 40
   device: cpu
 report:
   title: Policy comparison
 deploy:
   action: serve
-  policy: diffusion
   host: 127.0.0.1
   port: 8000
   token: null
@@ -181,11 +191,11 @@ deploy:
   rtc: false
   rtc_guidance: estimate
   deadline_ms: 1000.0
-  episodes: 3
+  instruction: null
+  episodes: 2
   seed: 300000
   extra_latency_ms: 0.0
   latencies_ms:
-  - 0.0
   - 300.0
   modes:
   - sync
@@ -348,3 +358,44 @@ policies:
     time_beta_beta: 1.0
     time_max: 0.999
     time_scale: 1000.0
+  vla:
+    name: vla
+    n_obs_steps: 1
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      crop: null
+      pretrained: null
+    lr: 0.0005
+    weight_decay: 0.0001
+    mask_padding: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    encoder: all-MiniLM-L6-v2
+    max_tokens: 24
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_prefix_layers: 2
+    n_expert_layers: 3
+    image_grid: 4
+    dropout: 0.0
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999

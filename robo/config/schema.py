@@ -90,7 +90,8 @@ class PathsConfig(Schema):
     evaluations: str = param("eval writes one folder per policy below this")
     evaluation: str = param("eval writes metrics, episodes and rollouts of this run here")
     report: str = param("report writes its table, metrics JSON and bar chart here")
-    deployment: str = param("deploy bench writes its latency metrics and plot here")
+    deployments: str = param("deploy bench writes one folder per policy below this")
+    deployment: str = param("deploy bench writes its latency metrics and plot of this run here")
 
 
 @dataclass

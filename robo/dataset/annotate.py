@@ -1,14 +1,14 @@
 """Set the natural-language task of each episode and write a new dataset version.
 
 Sources: `recorded` (keep the record-time tasks), `file` (YAML or CSV: episode -> task) and
-`template` (a format string over the episode's metadata, e.g. "go {side} around the obstacle").
+`template` (format strings over the episode's metadata, e.g. "go {side} around the obstacle": each
+episode gets one of them).
 Tasks, the episodes' `tasks`, the data's `task_index` and its stats change consistently.
 """
 
 from __future__ import annotations
 
 import csv
-import string
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from robo.dataset import layout
 from robo.dataset import meta as mt
 from robo.dataset import statistics as st
 from robo.dataset.config import AnnotateConfig
+from robo.dataset.instructions import missing_fields, pick, render
 from robo.dataset.reader import DatasetMeta
 from robo.dataset.versions import write_version
 from robo.errors import RoboError
@@ -78,39 +79,19 @@ def _task(v, path, where) -> str:
     return v.strip()
 
 
-def template_fields(template: str) -> list[str]:
-    """The field names of a task template; ValueError for anything but plain `{name}` fields
-    (no attribute or index access, conversions or format specs: a template never reaches into
-    objects)."""
-    try:
-        parsed = list(string.Formatter().parse(template))
-    except ValueError as exc:
-        raise ValueError(f"{template!r} is not a format string ({exc})") from None
-    names = []
-    for _, name, spec, conversion in parsed:
-        if name is None:
-            continue
-        if not name.isidentifier() or spec or conversion:
-            raise ValueError(f"{template!r}: use plain fields like {{side}}, not {{{name}"
-                             f"{'!' + conversion if conversion else ''}{':' + spec if spec else ''}}}")
-        names.append(name)
-    return names
-
-
 def render_template(template: str, metadata: dict, ep: int, recorded: str) -> str:
     fields = {"episode_index": ep, "task": recorded, **metadata}
     try:
-        names = template_fields(template)
+        missing = missing_fields(template, fields)
     except ValueError as exc:
-        raise RoboError(f"annotate.template {exc}") from None
-    for name in names:
-        if name not in fields:
-            raise RoboError(f"annotate.template: episode {ep} has no metadata key {name!r} "
-                            f"(it has {sorted(fields)}); fix the template or re-record")
-    return template.format_map({n: fields[n] for n in names}).strip()
+        raise RoboError(f"annotate.templates: {exc}") from None
+    if missing:
+        raise RoboError(f"annotate.templates: episode {ep} has no metadata key {missing[0]!r} "
+                        f"(it has {sorted(fields)}); fix the template or re-record")
+    return render(template, fields)
 
 
-def plan(meta: DatasetMeta, source: str, file=None, template: str | None = None) -> dict[int, str | None]:
+def plan(meta: DatasetMeta, source: str, file=None, templates: list[str] | None = None) -> dict[int, str | None]:
     """New task per episode (None = keep the recorded per-frame tasks)."""
     if source not in SOURCES:
         raise RoboError(f"annotate.source {source!r}: use one of {', '.join(SOURCES)}")
@@ -125,15 +106,15 @@ def plan(meta: DatasetMeta, source: str, file=None, template: str | None = None)
         if bad:
             raise RoboError(f"{file}: episodes {bad[:5]} do not exist (the dataset has {n})")
         return {ep: table.get(ep) for ep in range(n)}
-    if not template:
-        raise RoboError("annotate.source=template needs annotate.template, e.g. 'go {side} around the obstacle'")
-    return {ep: render_template(template, meta.episode_metadata(ep), ep, ", ".join(meta.episodes[ep]["tasks"]))
-            for ep in range(n)}
+    if not templates:
+        raise RoboError("annotate.source=template needs annotate.templates, e.g. ['go {side} around the obstacle']")
+    return {ep: render_template(pick(templates, ep), meta.episode_metadata(ep), ep,
+                                ", ".join(meta.episodes[ep]["tasks"])) for ep in range(n)}
 
 
 def annotate(src: str | Path, dst: str | Path, options: AnnotateConfig) -> dict:
     """Write the annotated version at `dst` (with REPORT, what changed); returns its summary."""
-    source, file, template = options.source, options.file, options.template
+    source, file, template = options.source, options.file, options.templates
     meta = DatasetMeta(src)
     if meta.total_episodes == 0:
         raise RoboError(f"{meta.root}: the dataset has no episodes to annotate")

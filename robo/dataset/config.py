@@ -42,18 +42,19 @@ class AnnotateConfig(Schema):
                         choices=("recorded", "file", "template"))
     file: Optional[str] = param("source=file: YAML ({episode: task}) or CSV (header episode,task); "
                                 "unlisted episodes keep their task")
-    template: Optional[str] = param("source=template: format string over episode metadata, "
-                                    "e.g. 'go {side} around the obstacle'")
+    templates: Optional[list[str]] = param("source=template: format strings over episode metadata, e.g. "
+                                           "['go {side} around the obstacle', ...]; each episode gets one of "
+                                           "them (by a hash of its index)")
 
 
     def check(self) -> None:
-        if self.template is not None:
-            from robo.dataset.annotate import template_fields
+        from robo.dataset.instructions import template_fields
 
+        for template in self.templates or []:
             try:
-                template_fields(self.template)
+                template_fields(template)
             except ValueError as exc:
-                raise Invalid("template", str(exc)) from None
+                raise Invalid("templates", str(exc)) from None
 
 
 @dataclass

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Optional
 
@@ -13,7 +12,6 @@ from robo.config.schema import Invalid, Schema, param
 class DeployConfig(Schema):
     action: str = param("serve (a checkpoint) | run (drive the robot from a server) | bench (both, in "
                         "simulation, with injected latency)", choices=("serve", "run", "bench"))
-    policy: str = param("the DVC deploy stage: which of pipeline.policies' checkpoints it measures")
     host: str = param("server address; anything but 127.0.0.1 needs deploy.token")
     port: int = param("server port (0: any free one)", min=0)
     token: Optional[str] = param("shared secret; clients send `Authorization: Api-Key <token>`")
@@ -31,6 +29,8 @@ class DeployConfig(Schema):
                               "Jacobian: ~4x slower on a CPU)", choices=("estimate", "gradient"))
     deadline_ms: float = param("a request without a reply after this is given up (and the connection re-made)",
                                min=1.0)
+    instruction: Optional[str] = param("run / bench: the instruction sent with every observation (language "
+                                       "policies read it); null: each episode's from env.instructions, as eval")
     episodes: int = param("run / bench: episodes driven (per mode and latency for bench)", min=1)
     seed: int = param("episode i uses seed + i: keep it beyond the recording seeds", min=0)
     extra_latency_ms: float = param("serve: delay added to every reply (latency experiments)", min=0.0)
@@ -40,8 +40,6 @@ class DeployConfig(Schema):
                                              "(sync at high latency needs more); null: the env's")
 
     def check(self) -> None:
-        if not re.fullmatch(r"[A-Za-z0-9_-]+", self.policy):
-            raise Invalid("policy", "a policy name (it names the checkpoint folder)")
         bad = [m for m in self.modes if m not in ("sync", "async", "async_rtc")]
         if bad:
             raise Invalid("modes", f"{bad}: use sync, async, async_rtc")

@@ -57,12 +57,17 @@ def loop_options(options: DeployConfig, fps: float, mode: str | None = None, tas
                        fps=fps, task=task)
 
 
-def episodes(arm, channel: Channel, metadata: dict, loop: LoopOptions, seeds: list[int], log) -> list[dict]:
-    """Drive one episode per seed; their figures."""
+def episodes(arm, channel: Channel, metadata: dict, loop: LoopOptions, seeds: list[int], log,
+             instruction: str | None = None) -> list[dict]:
+    """Drive one episode per seed; their figures. Each is instructed as eval instructs it (the
+    task's phrasings, the side the expert would take on that seed) unless `instruction` is given."""
+    from robo.eval.rollout import instruct
+
     out = []
     for seed in seeds:
-        arm.reset(seed=seed)
-        ep = drive(arm, channel, metadata, dataclasses.replace(loop, seed=seed), on_hold=log)
+        info = arm.reset(seed=seed)
+        task = instruction or instruct(arm.env, arm.get_observation(), info, seed, list(arm.env.cfg.instructions))[0]
+        ep = drive(arm, channel, metadata, dataclasses.replace(loop, seed=seed, task=task), on_hold=log)
         boundary, within = boundary_jerk(ep)
         out.append({"seed": seed, "success": ep.success, "wall_s": ep.wall_s, "idle_share": ep.idle_share,
                     "steps": len(ep.actions), "requests": ep.requests, "jerk_boundary": boundary,
@@ -83,11 +88,11 @@ def run(env: TaskConfig, robot: RobotConfig, options: DeployConfig, *, calibrati
                         "`robo deploy serve paths.checkpoint=...`") from None
     _check_fit(metadata, task)
     channel = Channel(client, deadline_s=options.deadline_ms / 1000, log=warn).start()
-    loop = loop_options(options, task.fps, task=env.task)
+    loop = loop_options(options, task.fps)
     results: list[dict] = []
     try:
         results = episodes(arm, channel, metadata, loop, [options.seed + i for i in range(options.episodes)],
-                           console.print)
+                           console.print, options.instruction)
     except KeyboardInterrupt:
         arm.send_action(arm.read_joints())  # the robot first: hold where it is, then the sockets
         warn("interrupted: robot holding position")
@@ -176,8 +181,8 @@ def bench(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: 
                     channel = Channel(client, deadline_s=max(options.deadline_ms, 3 * latency) / 1000,
                                       log=warn).start()
                     try:
-                        results = episodes(arm, channel, metadata, loop_options(options, task.fps, mode, env.task),
-                                           seeds, lambda _: None)
+                        results = episodes(arm, channel, metadata, loop_options(options, task.fps, mode),
+                                           seeds, lambda _: None, options.instruction)
                     finally:
                         channel.close()
                     name = f"{mode}@{latency:g}ms"

@@ -88,6 +88,11 @@ class MujocoTask(gym.Env):
     def state_names(self) -> list[str]:
         return list(self.joints)
 
+    def realised(self, hand_path: list[list[float]]) -> dict[str, Any] | None:
+        """What an episode did of the choices instructions name (e.g. {"expert_side": "left"}), from
+        the hand path and the final state; None: this task's instructions ask nothing checkable."""
+        return None
+
     def expert(self):
         raise NotImplementedError
 

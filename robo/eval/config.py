@@ -18,6 +18,8 @@ class EvalConfig(Schema):
                                           "null: the policy's")
     temporal_ensemble: Optional[float] = param("ACT temporal ensembling coefficient k (weights exp(-k*i)); "
                                                "null: off")
+    instructions: str = param("the phrasings eval instructs with (env.instructions / heldout_instructions): "
+                              "seen | heldout | both (alternating by episode)", choices=("seen", "heldout", "both"))
     overlay_demos: int = param("expert demonstrations drawn in the obstacle overlay PNG", min=0)
     device: str = param("torch device of the policy")
 

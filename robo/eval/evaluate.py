@@ -103,12 +103,14 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     """The rollouts in worker processes, then metrics, episodes and the overlay into `out`."""
     videos = out / "rollouts"
     workers = min(int(ecfg.workers), len(seeds))
-    jobs: list[list[tuple[int, str | None]]] = [[] for _ in range(workers)]
+    jobs: list[list[tuple[int, str | None, str]]] = [[] for _ in range(workers)]
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
-        jobs[i % workers].append((seed, video))
+        phrasing = ecfg.instructions if ecfg.instructions != "both" else ("seen", "heldout")[i % 2]
+        jobs[i % workers].append((seed, video, phrasing))
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
-            "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble, **robot}
+            "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
+            "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
 

@@ -41,4 +41,14 @@ def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
     if any(e.get("collision") is not None for e in episodes):
         out["collision_rate"] = sum(bool(e.get("collision")) for e in episodes) / n
+    judged = [e for e in episodes if e.get("followed") is not None]
+    if judged:  # the share of episodes that did what the instruction said (e.g. its side)
+        out["instruction_following_rate"] = sum(e["followed"] for e in judged) / len(judged)
+    for phrasing in ("seen", "heldout"):
+        mine = [e for e in episodes if e.get("phrasing") == phrasing]
+        if mine and len(mine) < n:
+            out[f"success_rate_{phrasing}"] = sum(bool(e["success"]) for e in mine) / len(mine)
+            judged = [e for e in mine if e.get("followed") is not None]
+            if judged:
+                out[f"instruction_following_rate_{phrasing}"] = sum(e["followed"] for e in judged) / len(judged)
     return out

@@ -16,15 +16,19 @@ def _row(policy: str, m: dict[str, Any]) -> dict[str, Any]:
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
+    follows = any("instruction_following_rate" in r for r in rows)
     lines = [
-        "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |"
+        + (" follows instruction |" if follows else ""),
+        "|---|---:|---:|---:|---:|---:|" + ("---:|" if follows else ""),
     ]
     for r in rows:
         coll = f"{r['collision_rate']:.0%}" if r.get("collision_rate") is not None else "–"
+        rate = r.get("instruction_following_rate")
         lines.append(
             f"| {r['policy']} | {r['success_rate']:.0%} | {r['success_ci_low']:.0%}–{r['success_ci_high']:.0%} "
             f"| {coll} | {r['mean_length']:.0f} | {r['latency_ms_p50']:.1f} ms |"
+            + ((f" {rate:.0%} |" if rate is not None else " – |") if follows else "")
         )
     return "\n".join(lines) + "\n"
 

@@ -31,8 +31,25 @@ def timed_chunks(policy: Any) -> list[float]:
     return latencies
 
 
+def instruct(env: Any, obs: dict, info: dict, seed: int, phrasings: list[str]) -> tuple[str, dict[str, Any]]:
+    """The instruction of the episode on `seed`: the expert's choices for it (as the recorder's
+    expert would make them, e.g. a side) phrased by one of `phrasings`; and those choices."""
+    from robo.dataset.instructions import missing_fields, pick, render
+    from robo.errors import RoboError
+
+    expert = env.expert()
+    expert.reset(obs, info, np.random.default_rng(seed))
+    fields = {**info.get("episode_metadata", {}), **getattr(expert, "metadata", {})}
+    template = pick(phrasings, seed)
+    missing = missing_fields(template, fields)
+    if missing:
+        raise RoboError(f"env.instructions {template!r}: no field {missing[0]!r} in the episode's metadata "
+                        f"(it has {sorted(fields)})")
+    return render(template, fields), fields
+
+
 def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
-                video: Path | None = None) -> dict[str, Any]:
+                video: Path | None = None, phrasings: list[str] | None = None) -> dict[str, Any]:
     """One episode of closed-loop control through the robot interface record and deploy use
     (sim: the servo bus, its tick quantisation and calibrated limits), chunks executed
     receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills."""
@@ -43,6 +60,9 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
     env = robot.env
     info = robot.reset(seed=seed)
     obs = robot.get_observation()
+    instructed = None
+    if phrasings:
+        task, instructed = instruct(env, obs, info, seed, phrasings)
     policy.reset()
     generator = torch.Generator().manual_seed(seed)
     latencies.clear()
@@ -75,8 +95,15 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         for frame in frames:
             enc.encode(frame)
         enc.close()
+    followed = None
+    if instructed is not None:
+        realised = env.realised(path)  # what the policy did of what instructions can ask
+        if realised is not None:
+            followed = bool(realised) and all(instructed.get(k) == v for k, v in realised.items())
     return {
         "seed": seed,
+        "instruction": task,
+        "followed": followed,
         "success": bool(info.get("is_success")),
         "collision": info.get("collision"),
         "return": total,
@@ -105,9 +132,10 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                          temporal_ensemble_coeff=args.get("temporal_ensemble"))
     latencies = timed_chunks(policy)
     out = []
-    for seed, video in args["jobs"]:
-        out.append(run_episode(robot, policy, seed, args["task"], latencies,
-                               video=Path(video) if video else None))
+    for seed, video, phrasing in args["jobs"]:
+        record = run_episode(robot, policy, seed, args["task"], latencies, video=Path(video) if video else None,
+                             phrasings=args["phrasings"][phrasing])
+        out.append({**record, "phrasing": phrasing})
     robot.disconnect()
     env.close()
     return out

@@ -98,8 +98,8 @@ def test_train_help_lists_the_policy_and_train_parameters():
 
 
 def test_pipeline_policies_need_their_presets():
-    with pytest.raises(ConfigError, match=r"pipeline.policies names 'vla'.*policies.vla"):
-        validate(compose(["pipeline.policies=[bc,vla]"], root=ROOT))
+    with pytest.raises(ConfigError, match=r"pipeline.policies names 'mine'.*policies.mine"):
+        validate(compose(["pipeline.policies=[bc,mine]"], root=ROOT))
 
 
 def test_param_metadata_checks():
@@ -148,8 +148,10 @@ def test_library_entries_are_named_after_their_verb():
 
 @pytest.mark.parametrize(("override", "key"), [
     ("robot.id=../outside", "robot.id"), ("robot.id=a/b", "robot.id"), ("robot.id=..", "robot.id"),
-    ("annotate.template='{x.__class__}'", "annotate.template"), ("annotate.template='{side[0]}'", "annotate.template"),
-    ("annotate.template='{side!r}'", "annotate.template")])
+    ("annotate.templates=['{x.__class__}']", "annotate.templates"),
+    ("annotate.templates=['{side[0]}']", "annotate.templates"),
+    ("annotate.templates=['{side!r}']", "annotate.templates"),
+    ("env.instructions=['go {side.x}']", "env.instructions")])
 def test_identifiers_and_templates_are_checked_before_they_reach_a_path_or_an_object(override, key):
     out = robo("calibrate", "--cfg", override, cwd=ROOT)
     assert out.returncode == 2 and key in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr

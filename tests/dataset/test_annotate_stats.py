@@ -24,7 +24,7 @@ def opts(**values):
 
 def test_template_annotation(base_dataset, tmp_path):
     out = tmp_path / "ann"
-    s = annotate(base_dataset, out, opts(source="template", template="go {side} around the obstacle"))
+    s = annotate(base_dataset, out, opts(source="template", templates=["go {side} around the obstacle"]))
     assert s["episodes_changed"] == 3 and s["tasks_after"] == 2
     ds = LeRobotDataset(out)
     assert ds.meta.tasks == ["go left around the obstacle", "go right around the obstacle"]
@@ -36,7 +36,7 @@ def test_template_annotation(base_dataset, tmp_path):
     src = LeRobotDataset(base_dataset)
     np.testing.assert_array_equal(ds.columns["action"], src.columns["action"])  # nothing else changed
     with pytest.raises(RoboError, match="episode 0 has no metadata key 'colour'"):
-        annotate(base_dataset, tmp_path / "bad", opts(source="template", template="pick the {colour} cube"))
+        annotate(base_dataset, tmp_path / "bad", opts(source="template", templates=["pick the {colour} cube"]))
 
 
 @pytest.mark.parametrize("fmt", ["yaml", "csv"])

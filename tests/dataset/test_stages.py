@@ -18,7 +18,7 @@ def test_validate_annotate_stats_cli(project, base_dataset):
     assert r.returncode == 0, r.stderr
     report = json.loads((project / "reports" / "validate.json").read_text())
     assert report["ok"] and report["episodes"] == 3
-    r = robo("annotate", "annotate.source=template", "annotate.template='go {side} around the obstacle'",
+    r = robo("annotate", "annotate.source=template", "annotate.templates=['go {side} around the obstacle']",
              *off, cwd=project)
     assert r.returncode == 0, r.stderr
     assert "3 of 3 episodes changed" in r.stderr + r.stdout

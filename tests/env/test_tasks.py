@@ -207,3 +207,28 @@ def test_render_gives_the_top_view_without_adding_cameras_to_observations():
     obs, *_ = env.step(np.array([0.3, 2.0]))
     assert list(obs) == ["observation.state"]
     env.close()
+
+
+def test_obstacle_realised_side_is_the_side_the_hand_passed_the_post_on():
+    from robo.config import preset
+
+    env = preset("env", "obstacle").build()
+    cx, cy = env.cfg.obstacle_center
+    left = [[cx, 0.08], [cx - 0.07, cy], [cx, 0.25]]
+    right = [[cx, 0.08], [cx + 0.07, cy + 0.001], [cx, 0.25]]
+    assert env.realised(left) == {"expert_side": "left"} and env.realised(right) == {"expert_side": "right"}
+    assert env.realised([[cx, 0.08], [cx, cy - 0.05]]) == {}  # never got level with the post
+    # the expert's own paths are judged as the side it chose
+    for seed in range(4):
+        env.reset(seed=seed)
+        expert = env.expert()
+        obs, info = env.reset(seed=seed)
+        expert.reset(obs, info, np.random.default_rng(seed))
+        path = [list(env.hand_position())]
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(expert.act(obs))
+            path.append(list(env.hand_position()))
+            done = term or trunc
+        assert env.realised(path) == {"expert_side": expert.metadata["expert_side"]}, seed
+    env.close()

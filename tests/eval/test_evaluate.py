@@ -117,3 +117,23 @@ def test_rollouts_go_through_the_servo_bus_like_recording(trained):
     assert np.abs(ctrl[0] - sent).max() * tpu.max() <= 1.0  # ... but within one tick of it
     robot.disconnect()
     env.close()
+
+
+def test_each_episode_is_instructed_and_judged_on_the_side_it_took(trained):
+    """Even episodes use the dataset's phrasings, odd ones the held-out ones; the instructed side
+    is the one the expert would take on that seed; `followed` compares it with the side passed."""
+    from robo.dataset.instructions import template_fields
+
+    tmp, cfg = trained
+    evaluate(tmp, cfg, tmp / "instr", episodes=4)
+    episodes = [json.loads(x) for x in (tmp / "instr" / "episodes.jsonl").read_text().splitlines()]
+    assert [e["phrasing"] for e in episodes] == ["seen", "heldout", "seen", "heldout"]
+    seen = [t.replace("{expert_side}", side) for t in cfg.env.instructions for side in ("left", "right")]
+    held = [t.replace("{expert_side}", side) for t in cfg.env.heldout_instructions for side in ("left", "right")]
+    assert all(template_fields(t) == ["expert_side"] for t in cfg.env.instructions)
+    for e in episodes:
+        assert e["instruction"] in (seen if e["phrasing"] == "seen" else held), e["instruction"]
+        assert isinstance(e["followed"], bool)
+    metrics = json.loads((tmp / "instr" / "metrics.json").read_text())
+    assert metrics["instruction_following_rate"] == sum(e["followed"] for e in episodes) / 4
+    assert {"success_rate_seen", "success_rate_heldout", "instruction_following_rate_heldout"} <= set(metrics)

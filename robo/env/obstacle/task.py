@@ -139,6 +139,15 @@ class ObstacleEnv(MujocoTask):
         info["collision"] = bool(getattr(self, "collision", False))
         return info
 
+    def realised(self, hand_path: list[list[float]]) -> dict[str, str]:
+        """The side the hand passed the post on ({expert_side}); {} if it never got level with it."""
+        path = np.asarray(hand_path, float).reshape(-1, 2)
+        post = np.asarray(self.cfg.obstacle_center)
+        if len(path) == 0 or path[:, 1].max() < post[1]:
+            return {}
+        x = path[np.argmin(np.abs(path[:, 1] - post[1])), 0]
+        return {"expert_side": "left" if x < post[0] else "right"}  # left: the -x side, as the expert's
+
     def expert(self) -> ObstacleExpert:
         return ObstacleExpert(self)
 
