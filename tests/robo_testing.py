@@ -13,7 +13,7 @@ from robo.config import preset
 ROOT = Path(__file__).resolve().parents[1]
 
 __all__ = ["ROOT", "TINY_VISION", "clone_project", "config", "copy_project", "git", "preset", "robo", "robo_cmd",
-           "run_stage", "tiny_policy", "vision"]
+           "run_stage", "sigint_default", "tiny_policy", "vision"]
 
 TINY_VISION = {"channels": [8, 16], "keypoints": 8, "feature_dim": 16}
 TINY = {
@@ -44,6 +44,14 @@ def config(tmp: Path, *overrides: str):
 
     base = [f"paths.calibration={tmp / 'cal'}", f"paths.raw_dataset={tmp / 'raw'}", "tracking.enabled=false"]
     return validate(compose([*base, *overrides], root=ROOT))
+
+
+def sigint_default() -> None:
+    """A Popen preexec_fn: Ctrl-C keeps its default meaning in the child even when the tests run in
+    a background job (which inherits SIGINT ignored, and Python then never raises KeyboardInterrupt)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def run_stage(name: str, cfg):

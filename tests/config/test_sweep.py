@@ -10,7 +10,7 @@ from robo_testing import robo
 
 
 def fake_evals(project: Path) -> None:
-    for i, policy in enumerate(["bc", "act", "diffusion", "flow"]):
+    for i, policy in enumerate(["bc", "act", "diffusion", "flow", "vla"]):
         d = project / "reports" / "eval" / policy
         d.mkdir(parents=True)
         rate = 0.2 * (i + 1)

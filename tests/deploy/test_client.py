@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 import threading
@@ -139,33 +140,42 @@ def test_real_time_chunking_freezes_the_executed_prefix_and_continues_it(name, g
         assert 0.4 < weights[0, 4, 0] < 0.6 and weights[0, 7, 0] == 0  # 0.49 right after the frozen three
 
 
-@pytest.mark.parametrize("mode", ["async", "sync"])
-def test_deploy_run_against_deploy_serve_through_the_cli(ckpt, robot_cfg, tmp_path, mode):
-    """`robo deploy serve` and `robo deploy run`, two real processes."""
+@contextlib.contextmanager
+def cli_server(checkpoint, tmp_path):
+    """`robo deploy serve` in its own process, in a copy of the project: (project, port)."""
     import socket
 
-    from robo_testing import copy_project, robo, robo_cmd
+    from robo_testing import copy_project, robo_cmd
 
-    _, cal = robot_cfg
     project = copy_project(tmp_path / "p")
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    server = subprocess.Popen(robo_cmd("deploy", "serve", f"paths.checkpoint={ckpt['diffusion']}",
-                                       f"deploy.port={port}", "tracking.enabled=false"), cwd=project,
-                              stderr=subprocess.PIPE, text=True)
+    server = subprocess.Popen(robo_cmd("deploy", "serve", f"paths.checkpoint={checkpoint}", f"deploy.port={port}",
+                                       "tracking.enabled=false"), cwd=project, stderr=subprocess.PIPE, text=True)
     try:
         line = ""
         while "serving" not in line:
             line = server.stderr.readline()
             assert line or server.poll() is None, "the server died"
+        yield project, port
+        assert server.poll() is None  # clients coming and going never take the server down
+    finally:
+        server.terminate()
+        server.wait(10)
+
+
+@pytest.mark.parametrize("mode", ["async", "sync"])
+def test_deploy_run_against_deploy_serve_through_the_cli(ckpt, robot_cfg, tmp_path, mode):
+    """`robo deploy serve` and `robo deploy run`, two real processes."""
+    from robo_testing import robo
+
+    _, cal = robot_cfg
+    with cli_server(ckpt["diffusion"], tmp_path) as (project, port):
         out = robo("deploy", "run", f"deploy.port={port}", f"deploy.mode={mode}", "deploy.episodes=1",
                    f"paths.calibration={cal}", "env.episode_seconds=1", "tracking.enabled=false", cwd=project)
         assert out.returncode == 0, out.stderr
         assert "success_rate" in out.stdout and "idle_share" in out.stdout
-    finally:
-        server.terminate()
-        server.wait(10)
     bad = robo("deploy", "serv", cwd=project)
     assert bad.returncode == 2 and "unknown action 'serv'" in bad.stderr
 
@@ -173,27 +183,16 @@ def test_deploy_run_against_deploy_serve_through_the_cli(ckpt, robot_cfg, tmp_pa
 def test_ctrl_c_holds_the_robot_then_closes_the_sockets(ckpt, robot_cfg, tmp_path):
     """SIGINT during `robo deploy run`: the arm is sent its own position, then the client exits 130."""
     import signal
-    import socket
 
-    from robo_testing import copy_project, robo_cmd
+    from robo_testing import robo_cmd, sigint_default
 
     _, cal = robot_cfg
-    project = copy_project(tmp_path / "p")
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    server = subprocess.Popen(robo_cmd("deploy", "serve", f"paths.checkpoint={ckpt['diffusion']}",
-                                       f"deploy.port={port}", "tracking.enabled=false"), cwd=project,
-                              stderr=subprocess.PIPE, text=True)
-    try:
-        line = ""
-        while "serving" not in line:
-            line = server.stderr.readline()
-            assert line or server.poll() is None, "the server died"
+    with cli_server(ckpt["diffusion"], tmp_path) as (project, port):
         client = subprocess.Popen(robo_cmd("deploy", "run", f"deploy.port={port}", "deploy.episodes=1",
                                            f"paths.calibration={cal}", "deploy.episode_seconds=60",
                                            "tracking.enabled=false"), cwd=project,
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  preexec_fn=sigint_default)
         line = ""
         while "tick" not in line:  # the control loop is running (its hold / resume notes)
             line = client.stderr.readline()
@@ -203,7 +202,3 @@ def test_ctrl_c_holds_the_robot_then_closes_the_sockets(ckpt, robot_cfg, tmp_pat
         _, err = client.communicate(timeout=20)
         assert client.returncode == 130, err
         assert "interrupted: robot holding position" in err
-        assert server.poll() is None  # the server is untouched by a client going away
-    finally:
-        server.terminate()
-        server.wait(10)

@@ -8,7 +8,7 @@ import subprocess
 import time
 
 import pytest
-from robo_testing import ROOT, copy_project, robo_cmd
+from robo_testing import ROOT, copy_project, robo_cmd, sigint_default
 from robo_testing import robo as run_robo
 
 OFF = "tracking.enabled=false"
@@ -86,7 +86,8 @@ def test_ctrl_c_saves_finished_episodes_and_exits_cleanly(proj):
     env["PYTHONPATH"] = str(ROOT)
     proc = subprocess.Popen(robo_cmd("record", "env=obstacle", "record.episodes=40",
                                      "record.realtime=true", OFF),
-                            cwd=proj, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=proj, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_default)
     root = proj / "data/raw"
     deadline = time.time() + 120
     try:
