@@ -119,3 +119,21 @@ def test_errors_name_the_problem(tmp_path):
     policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
     with pytest.raises(RoboError, match="has no 'task'"):
         policy.compute_loss({"observation.state": torch.zeros(2, 1, 1), "action": torch.zeros(2, 8, 1)})
+
+
+def test_fast_expert_agrees_with_the_reference_velocity():
+    """Inference's ExpertCache (cached prefix keys/values, plain ops) == velocity_of (training's)."""
+    from robo.policy.vla.fast import ExpertCache
+
+    torch.manual_seed(0)
+    policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS).eval()
+    batch = {"observation.state": torch.randn(3, 1, 1), "task": ["go left", "go a long way round to the right", "x"]}
+    with torch.no_grad():
+        prefix, pad = policy.encode_prefix(policy.normalize_obs(batch), batch)
+        assert pad.any()  # instructions of different lengths: the padding mask matters
+        times = policy._times()
+        cache = ExpertCache(policy, prefix, pad, times)
+        x = torch.randn(3, policy.config.horizon, 1)
+        for i, t in enumerate(times):
+            want = policy.velocity_of(x, torch.full((3,), t), prefix, pad)
+            assert torch.allclose(cache.velocity(x, i), want, atol=1e-5), t

@@ -148,6 +148,9 @@ class ObstacleEnv(MujocoTask):
         x = path[np.argmin(np.abs(path[:, 1] - post[1])), 0]
         return {"expert_side": "left" if x < post[0] else "right"}  # left: the -x side, as the expert's
 
+    def instruction_choices(self) -> dict[str, list[str]]:
+        return {"expert_side": ["left", "right"]}
+
     def expert(self) -> ObstacleExpert:
         return ObstacleExpert(self)
 

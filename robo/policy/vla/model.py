@@ -4,7 +4,8 @@ transformer; the action expert is a flow-matching transformer over the chunk's a
 Flow convention as `flow`: tau = 0 is noise, tau = 1 the chunk; x_tau = tau a + (1 - tau) eps,
 the expert predicts the velocity a - eps; training times tau = time_max (1 - Beta(1.5, 1)) weight
 the noisy end; inference integrates num_inference_steps Euler steps. The prefix is computed once
-per chunk and reused by every step (it does not depend on tau).
+per chunk and reused by every step (it does not depend on tau); inference runs the expert through
+`fast.ExpertCache`, which also caches each layer's cross-attention keys and values of the prefix.
 """
 
 from __future__ import annotations
@@ -127,11 +128,14 @@ class VLAPolicy(Policy):
         return [i / k for i in range(k)]
 
     def predict_normalized(self, nobs, batch, generator):
+        from robo.policy.vla.fast import ExpertCache
+
         prefix, pad = self.encode_prefix(nobs, batch)
         b, k = prefix.shape[0], self.config.num_inference_steps
+        expert = ExpertCache(self, prefix, pad, self._times())
         x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
-        for t in self._times():
-            x = x + self.velocity_of(x, torch.full((b,), t, device=x.device), prefix, pad) / k
+        for i in range(k):
+            x = x + expert.velocity(x, i) / k
         return x
 
     def predict_guided(self, obs, prefix_actions: torch.Tensor, delay: int, generator: torch.Generator | None = None,
@@ -141,6 +145,8 @@ class VLAPolicy(Policy):
         step's clean-chunk estimate x + (1 - tau) v (estimate guidance; see UNetChunkPolicy)."""
         if guidance != "estimate":
             raise RoboError(f"vla supports deploy.rtc_guidance=estimate, not {guidance!r}")
+        from robo.policy.vla.fast import ExpertCache
+
         was_training = self.training
         self.eval()
         try:
@@ -157,9 +163,10 @@ class VLAPolicy(Policy):
                     weights[j] = 1.0 if j < delay else c * (math.e ** c - 1) / (math.e - 1)
                 weights = weights[None, :, None]
                 b, k = prefix.shape[0], self.config.num_inference_steps
+                expert = ExpertCache(self, prefix, pad, self._times())
                 x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
-                for t in self._times():
-                    v = self.velocity_of(x, torch.full((b,), t, device=x.device), prefix, pad)
+                for i, t in enumerate(self._times()):
+                    v = expert.velocity(x, i)
                     estimate = x + (1 - t) * v
                     estimate = estimate + weights * (target - estimate)
                     x = x + (estimate - x) / ((1 - t) * k)
