@@ -174,6 +174,10 @@ eval:
   n_action_steps: null
   temporal_ensemble: null
   instructions: both
+  ablations:
+  - blank
+  - swap
+  ablation_episodes: 10
   overlay_demos: 40
   device: cpu
 report:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-from robo.config.schema import Schema, param
+from robo.config.schema import Invalid, Schema, param
 
 
 @dataclass
@@ -20,8 +20,18 @@ class EvalConfig(Schema):
                                                "null: off")
     instructions: str = param("the phrasings eval instructs with (env.instructions / heldout_instructions): "
                               "seen | heldout | both (alternating by episode)", choices=("seen", "heldout", "both"))
+    ablations: list[str] = param("instruction ablations eval also runs, on the first ablation_episodes seeds: "
+                                 "blank (no instruction) | swap (another task's instruction: a policy that "
+                                 "reads it does the other task); tasks without instruction choices skip them")
+    ablation_episodes: int = param("episodes per ablation", min=0)
     overlay_demos: int = param("expert demonstrations drawn in the obstacle overlay PNG", min=0)
     device: str = param("torch device of the policy")
+
+    def check(self) -> None:
+        bad = [a for a in self.ablations if a not in ("blank", "swap")]
+        if bad:
+            raise Invalid("ablations", f"{bad[0]!r} is not an ablation: blank | swap")
+        super().check()
 
 
 @dataclass

@@ -78,6 +78,7 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
 
     probe = make_env(env)
     check_task(config, probe, ckpt)
+    ablations = list(ecfg.ablations) if probe.instruction_choices() else []  # nothing to swap or judge
     arm = make_robot(robot, probe, str(calibration_dir))
     arm.connect()
     arm.require_calibration()  # before any worker starts
@@ -89,7 +90,7 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     try:
-        metrics = _run(ckpt, config, env, ecfg, seeds, dataset, out,
+        metrics = _run(ckpt, config, env, ecfg, seeds, ablations, dataset, out,
                        {"robot": dataclasses.asdict(robot), "calibration": str(calibration_dir)})
         atomic.replace_dir(out, final)
     finally:
@@ -98,16 +99,20 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
     return {k: v for k, v in metrics.items() if k != "policy"}
 
 
-def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: list[int], dataset: Path,
-         out: Path, robot: dict[str, Any]) -> dict[str, Any]:
-    """The rollouts in worker processes, then metrics, episodes and the overlay into `out`."""
+def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: list[int], ablations: list[str],
+         dataset: Path, out: Path, robot: dict[str, Any]) -> dict[str, Any]:
+    """The rollouts in worker processes, then metrics, episodes and the overlay into `out`.
+    Ablation episodes replay the first eval seeds (the same scenes) with the instruction changed."""
     videos = out / "rollouts"
-    workers = min(int(ecfg.workers), len(seeds))
-    jobs: list[list[tuple[int, str | None, str]]] = [[] for _ in range(workers)]
+    todo: list[dict[str, Any]] = []
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
         phrasing = ecfg.instructions if ecfg.instructions != "both" else ("seen", "heldout")[i % 2]
-        jobs[i % workers].append((seed, video, phrasing))
+        todo.append({"seed": seed, "video": video, "phrasing": phrasing})
+    for kind in ablations:
+        todo += [{"seed": seed, "phrasing": "seen", "ablation": kind} for seed in seeds[: ecfg.ablation_episodes]]
+    workers = min(int(ecfg.workers), len(todo))
+    jobs: list[list[dict[str, Any]]] = [todo[w::workers] for w in range(workers)]
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
             "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
@@ -120,7 +125,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
         for part in pool.map(worker, [{**base, "jobs": j} for j in jobs]):
             results.extend(part)
             bar.advance(task_id)
-    results.sort(key=lambda r: r["seed"])
+    results.sort(key=lambda r: (r["ablation"] or "", r["seed"]))
     metrics = summarize(results)
     metrics["policy"] = str(config["policy"].get("name", ckpt.name))
     atomic.write_json(out / "metrics.json", metrics)

@@ -19,8 +19,26 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
 
 
+def _rate(episodes: Sequence[dict[str, Any]], key: str) -> float | None:
+    judged = [e for e in episodes if e.get(key) is not None]
+    return sum(bool(e[key]) for e in judged) / len(judged) if judged else None
+
+
+def _instruction_figures(episodes: Sequence[dict[str, Any]], suffix: str = "") -> dict[str, float]:
+    out = {}
+    for name, key in (("instruction_following_rate", "followed"), ("wrong_object_rate", "wrong_object")):
+        rate = _rate(episodes, key)
+        if rate is not None:
+            out[name + suffix] = rate
+    return out
+
+
 def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate with its interval, collision rate, return, length and chunk latency."""
+    """Success rate with its interval, collision rate, return, length and chunk latency; with
+    instructions: following and wrong-object rates, overall, per phrasing set, per instruction
+    family (the instructed choices, e.g. expert_side=left) and per ablation."""
+    ablated = [e for e in episodes if e.get("ablation")]
+    episodes = [e for e in episodes if not e.get("ablation")]
     n = len(episodes)
     wins = sum(bool(e["success"]) for e in episodes)
     low, high = wilson_interval(wins, n)
@@ -41,14 +59,24 @@ def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
     if any(e.get("collision") is not None for e in episodes):
         out["collision_rate"] = sum(bool(e.get("collision")) for e in episodes) / n
-    judged = [e for e in episodes if e.get("followed") is not None]
-    if judged:  # the share of episodes that did what the instruction said (e.g. its side)
-        out["instruction_following_rate"] = sum(e["followed"] for e in judged) / len(judged)
+    out.update(_instruction_figures(episodes))  # did what the instruction said (e.g. its side)
     for phrasing in ("seen", "heldout"):
         mine = [e for e in episodes if e.get("phrasing") == phrasing]
         if mine and len(mine) < n:
-            out[f"success_rate_{phrasing}"] = sum(bool(e["success"]) for e in mine) / len(mine)
-            judged = [e for e in mine if e.get("followed") is not None]
-            if judged:
-                out[f"instruction_following_rate_{phrasing}"] = sum(e["followed"] for e in judged) / len(judged)
+            out[f"success_rate_{phrasing}"] = _rate(mine, "success")
+            out.update(_instruction_figures(mine, f"_{phrasing}"))
+    families: dict[str, list[dict[str, Any]]] = {}
+    for e in episodes:
+        if e.get("instructed"):
+            families.setdefault(",".join(f"{k}={v}" for k, v in sorted(e["instructed"].items())), []).append(e)
+    if families:
+        out["per_instruction"] = {
+            name: {"episodes": len(mine), "success_rate": _rate(mine, "success"), **_instruction_figures(mine),
+                   **({"success_rate_heldout": _rate(held, "success")}
+                      if (held := [e for e in mine if e.get("phrasing") == "heldout"]) else {})}
+            for name, mine in sorted(families.items())}
+    for kind in sorted({e["ablation"] for e in ablated}):
+        mine = [e for e in ablated if e["ablation"] == kind]
+        out[f"ablation_{kind}"] = {"episodes": len(mine), "success_rate": _rate(mine, "success"),
+                                   **_instruction_figures(mine)}
     return out

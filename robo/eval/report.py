@@ -15,21 +15,45 @@ def _row(policy: str, m: dict[str, Any]) -> dict[str, Any]:
     return {"policy": policy, **{k: v for k, v in m.items() if k != "policy"}}
 
 
+def _pct(v: Any) -> str:
+    return f"{v:.0%}" if isinstance(v, (int, float)) else "–"
+
+
+# optional columns: (heading, the figure), shown when some policy has the figure
+EXTRA = [
+    ("follows instruction", lambda r: r.get("instruction_following_rate")),
+    ("success, held-out phrasings", lambda r: r.get("success_rate_heldout")),
+    ("wrong object", lambda r: r.get("wrong_object_rate")),
+    ("follows, instruction blanked", lambda r: r.get("ablation_blank", {}).get("instruction_following_rate")),
+    ("follows a swapped instruction", lambda r: r.get("ablation_swap", {}).get("instruction_following_rate")),
+]
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
-    follows = any("instruction_following_rate" in r for r in rows)
+    extra = [(h, f) for h, f in EXTRA if any(f(r) is not None for r in rows)]
     lines = [
         "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |"
-        + (" follows instruction |" if follows else ""),
-        "|---|---:|---:|---:|---:|---:|" + ("---:|" if follows else ""),
+        + "".join(f" {h} |" for h, _ in extra),
+        "|---|---:|---:|---:|---:|---:|" + "---:|" * len(extra),
     ]
     for r in rows:
         coll = f"{r['collision_rate']:.0%}" if r.get("collision_rate") is not None else "–"
-        rate = r.get("instruction_following_rate")
         lines.append(
             f"| {r['policy']} | {r['success_rate']:.0%} | {r['success_ci_low']:.0%}–{r['success_ci_high']:.0%} "
             f"| {coll} | {r['mean_length']:.0f} | {r['latency_ms_p50']:.1f} ms |"
-            + ((f" {rate:.0%} |" if rate is not None else " – |") if follows else "")
+            + "".join(f" {_pct(f(r))} |" for _, f in extra)
         )
+    families = sorted({name for r in rows for name in r.get("per_instruction", {})})
+    if families:  # success per instruction family (the instructed choices)
+        lines += ["", "Success per instruction family (following rate in brackets):", "",
+                  "| policy |" + "".join(f" {f} |" for f in families), "|---|" + "---:|" * len(families)]
+        for r in rows:
+            cells = []
+            for f in families:
+                m = r.get("per_instruction", {}).get(f)
+                cells.append(f" {_pct(m['success_rate'])} ({_pct(m.get('instruction_following_rate'))}) |"
+                             if m else " – |")
+            lines.append(f"| {r['policy']} |" + "".join(cells))
     return "\n".join(lines) + "\n"
 
 

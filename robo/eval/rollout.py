@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from pathlib import Path
 from typing import Any
@@ -48,11 +49,32 @@ def instruct(env: Any, obs: dict, info: dict, seed: int, phrasings: list[str]) -
     return render(template, fields), fields
 
 
+def ablate(kind: str, template: str, instructed: dict[str, Any], choices: dict[str, list[str]],
+           seed: int) -> tuple[str, dict[str, Any]]:
+    """The instruction an ablation gives instead, and what a policy that follows it would do:
+    blank -> "" (judged against the real instruction); swap -> the same phrasing naming another
+    of the task's choices (another task), which is what the episode is then judged against."""
+    from robo.dataset.instructions import render, template_fields
+
+    if kind == "blank":
+        return "", instructed
+    named = [f for f in template_fields(template) if f in choices]
+    if not named:
+        raise ValueError(f"no field of {template!r} among the task's instruction choices {sorted(choices)}")
+    rng = np.random.default_rng([seed, 7])
+    combos = [dict(zip(named, values, strict=True)) for values in itertools.product(*(choices[f] for f in named))]
+    others = [c for c in combos if any(c[f] != instructed.get(f) for f in named)]
+    swapped = {**instructed, **others[int(rng.integers(len(others)))]}
+    return render(template, swapped), swapped
+
+
 def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
-                video: Path | None = None, phrasings: list[str] | None = None) -> dict[str, Any]:
+                video: Path | None = None, phrasings: list[str] | None = None,
+                ablation: str | None = None) -> dict[str, Any]:
     """One episode of closed-loop control through the robot interface record and deploy use
     (sim: the servo bus, its tick quantisation and calibrated limits), chunks executed
-    receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills."""
+    receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills.
+    `ablation` (blank | swap) replaces the instruction as `ablate` says."""
     import torch
 
     from robo.policy.base import observation_to_batch
@@ -63,6 +85,10 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
     instructed = None
     if phrasings:
         task, instructed = instruct(env, obs, info, seed, phrasings)
+        if ablation:
+            from robo.dataset.instructions import pick
+
+            task, instructed = ablate(ablation, pick(phrasings, seed), instructed, env.instruction_choices(), seed)
     policy.reset()
     generator = torch.Generator().manual_seed(seed)
     latencies.clear()
@@ -95,15 +121,21 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         for frame in frames:
             enc.encode(frame)
         enc.close()
-    followed = None
+    followed = realised = wrong_object = None
     if instructed is not None:
         realised = env.realised(path)  # what the policy did of what instructions can ask
         if realised is not None:
             followed = bool(realised) and all(instructed.get(k) == v for k, v in realised.items())
+            if "object" in instructed:  # it handled an object, and not the one it was told
+                wrong_object = realised.get("object") not in (None, instructed["object"])
+    asked = sorted(env.instruction_choices()) if instructed is not None else []
     return {
         "seed": seed,
         "instruction": task,
+        "instructed": {k: instructed[k] for k in asked if k in instructed},
+        "realised": realised,
         "followed": followed,
+        "wrong_object": wrong_object,
         "success": bool(info.get("is_success")),
         "collision": info.get("collision"),
         "return": total,
@@ -132,10 +164,12 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                          temporal_ensemble_coeff=args.get("temporal_ensemble"))
     latencies = timed_chunks(policy)
     out = []
-    for seed, video, phrasing in args["jobs"]:
-        record = run_episode(robot, policy, seed, args["task"], latencies, video=Path(video) if video else None,
-                             phrasings=args["phrasings"][phrasing])
-        out.append({**record, "phrasing": phrasing})
+    for job in args["jobs"]:
+        video = job.get("video")
+        record = run_episode(robot, policy, job["seed"], args["task"], latencies,
+                             video=Path(video) if video else None,
+                             phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"))
+        out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation")})
     robot.disconnect()
     env.close()
     return out

@@ -34,7 +34,8 @@ def evaluate(tmp, cfg, out, **options):
     from robo.config import typed
     from robo.eval.evaluate import evaluate
 
-    ecfg = preset("eval", **{"episodes": 2, "workers": 1, "videos": 1, "overlay_demos": 2, **options})
+    ecfg = preset("eval", **{"episodes": 2, "workers": 1, "videos": 1, "overlay_demos": 2, "ablations": [],
+                             **options})
     return evaluate(tmp / "ckpt", typed(cfg.env), typed(cfg.robot), ecfg, dataset=tmp / "dataset",
                     calibration_dir=tmp / "cal", out=out)
 
@@ -137,3 +138,33 @@ def test_each_episode_is_instructed_and_judged_on_the_side_it_took(trained):
     metrics = json.loads((tmp / "instr" / "metrics.json").read_text())
     assert metrics["instruction_following_rate"] == sum(e["followed"] for e in episodes) / 4
     assert {"success_rate_seen", "success_rate_heldout", "instruction_following_rate_heldout"} <= set(metrics)
+
+
+def test_ablations_blank_the_instruction_or_swap_it_for_the_other_side(trained):
+    """Ablation episodes replay the first seeds: blank -> no instruction, judged on the real one;
+    swap -> the same phrasing naming the other side, judged on that side. Main figures exclude them."""
+    tmp, cfg = trained
+    evaluate(tmp, cfg, tmp / "abl", episodes=3, instructions="seen", ablations=["blank", "swap"],
+             ablation_episodes=2, videos=0)
+    episodes = [json.loads(x) for x in (tmp / "abl" / "episodes.jsonl").read_text().splitlines()]
+    plain = {e["seed"]: e for e in episodes if e["ablation"] is None}
+    blank = [e for e in episodes if e["ablation"] == "blank"]
+    swap = [e for e in episodes if e["ablation"] == "swap"]
+    assert len(plain) == 3 and len(blank) == len(swap) == 2
+    assert [e["seed"] for e in swap] == sorted(plain)[:2]
+    other = {"left": "right", "right": "left"}
+    for b, s in zip(blank, swap, strict=True):
+        real = plain[s["seed"]]
+        assert b["instruction"] == "" and b["instructed"] == real["instructed"]
+        assert s["instructed"] == {"expert_side": other[real["instructed"]["expert_side"]]}
+        assert s["instruction"] == real["instruction"].replace(real["instructed"]["expert_side"],
+                                                               s["instructed"]["expert_side"])
+        side = s["realised"].get("expert_side")
+        assert s["followed"] == (side == s["instructed"]["expert_side"])
+    metrics = json.loads((tmp / "abl" / "metrics.json").read_text())
+    assert metrics["episodes"] == 3
+    assert metrics["ablation_swap"]["episodes"] == 2
+    assert metrics["ablation_swap"]["instruction_following_rate"] == sum(e["followed"] for e in swap) / 2
+    families = metrics["per_instruction"]
+    assert sum(f["episodes"] for f in families.values()) == 3
+    assert set(families) <= {"expert_side=left", "expert_side=right"}

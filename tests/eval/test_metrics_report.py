@@ -30,6 +30,27 @@ def test_summarize_counts_success_collision_and_latency() -> None:
     assert m["latency_ms_p50"] == 2.0 and m["success_ci_low"] < 0.75 < m["success_ci_high"]
 
 
+def test_summarize_instruction_families_wrong_objects_and_ablations() -> None:
+    def ep(obj, got, success, phrasing="seen", ablation=None):
+        realised = {"object": got, "target": "left"} if got else {}
+        return {"success": success, "return": 0.0, "length": 5, "chunk_latency_ms": [1.0], "phrasing": phrasing,
+                "ablation": ablation, "instructed": {"object": obj, "target": "left"}, "realised": realised,
+                "followed": got == obj, "wrong_object": got not in (None, obj)}
+
+    eps = [ep("red", "red", True), ep("red", "blue", False, "heldout"), ep("blue", "blue", True),
+           ep("blue", None, False, "heldout"), ep("red", "green", False, ablation="swap"),
+           ep("blue", "blue", True, ablation="swap")]
+    m = summarize(eps)
+    assert m["episodes"] == 4 and m["success_rate"] == 0.5  # ablation episodes are not counted
+    assert m["wrong_object_rate"] == 0.25 and m["instruction_following_rate"] == 0.5
+    assert m["success_rate_heldout"] == 0.0 and m["wrong_object_rate_heldout"] == 0.5
+    red = m["per_instruction"]["object=red,target=left"]
+    assert red == {"episodes": 2, "success_rate": 0.5, "instruction_following_rate": 0.5,
+                   "wrong_object_rate": 0.5, "success_rate_heldout": 0.0}
+    assert m["ablation_swap"] == {"episodes": 2, "success_rate": 0.5, "instruction_following_rate": 0.5,
+                                  "wrong_object_rate": 0.5}
+
+
 def test_report_table_metrics_and_chart(tmp_path: Path) -> None:
     for policy, wins in [("bc", 20), ("flow", 50)]:
         d = tmp_path / "eval" / policy
@@ -45,3 +66,20 @@ def test_report_table_metrics_and_chart(tmp_path: Path) -> None:
     assert (tmp_path / "rep" / "success.png").stat().st_size > 5000
     with pytest.raises(RoboError, match="act"):
         report(tmp_path / "eval", ["bc", "act"], tmp_path / "rep", options)
+
+
+def test_report_shows_instruction_columns_and_families(tmp_path: Path) -> None:
+    base = {"episodes": 2, "success_rate": 0.5, "success_ci_low": 0.1, "success_ci_high": 0.9, "mean_length": 9,
+            "latency_ms_p50": 3.0}
+    rows = {"vla": {**base, "instruction_following_rate": 1.0, "ablation_swap": {"instruction_following_rate": 0.9},
+                    "per_instruction": {"expert_side=left": {"success_rate": 1.0, "instruction_following_rate": 1.0}}},
+            "flow": {**base}}
+    for policy, m in rows.items():
+        (tmp_path / "eval" / policy).mkdir(parents=True)
+        (tmp_path / "eval" / policy / "metrics.json").write_text(json.dumps(m))
+    report(tmp_path / "eval", ["vla", "flow"], tmp_path / "rep", preset("report"))
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "follows instruction | follows a swapped instruction |" in table and "wrong object" not in table
+    assert "| vla | 50% | 10%–90% | – | 9 | 3.0 ms | 100% | 90% |" in table
+    assert "| flow | 50% | 10%–90% | – | 9 | 3.0 ms | – | – |" in table
+    assert "| vla | 100% (100%) |" in table and "| flow | – |" in table

@@ -24,6 +24,7 @@ TINY = [
     "eval.episodes=2",
     "eval.workers=1",
     "eval.videos=1",
+    "eval.ablation_episodes=1",
     "eval.overlay_demos=3",
     "deploy.episodes=1",
     "deploy.latencies_ms=[0,100]",
@@ -71,6 +72,9 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
         metrics = json.loads((repo / paths["evaluations"] / policy / "metrics.json").read_text())
         episodes = [json.loads(line) for line in
                     (repo / paths["evaluations"] / policy / "episodes.jsonl").read_text().splitlines()]
+        assert sorted(e["ablation"] for e in episodes if e["ablation"]) == ["blank", "swap"]
+        assert metrics["ablation_swap"]["episodes"] == 1
+        episodes = [e for e in episodes if not e["ablation"]]
         # the metrics are the episodes' own: the seeds eval.seed + i, their successes and lengths
         assert [e["seed"] for e in episodes] == [params["eval"]["seed"] + i for i in range(2)]
         assert metrics["episodes"] == 2 and metrics["policy"] == policy
