@@ -83,6 +83,7 @@ policy:
   lr: 0.001
   weight_decay: 1.0e-06
   mask_padding: false
+  task_words: []
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -240,6 +241,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -273,6 +275,7 @@ policies:
     lr: 0.0005
     weight_decay: 0.0001
     mask_padding: true
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -312,6 +315,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -355,6 +359,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -395,6 +400,7 @@ policies:
     lr: 0.0005
     weight_decay: 0.0001
     mask_padding: false
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -411,3 +417,8 @@ policies:
     time_beta_alpha: 1.5
     time_beta_beta: 1.0
     time_max: 0.999
+    backbone:
+      path: null
+      layers: null
+      freeze: true
+      dtype: float32

@@ -1,4 +1,5 @@
-"""Scripted experts: success rate over seeded episodes (no cameras), obstacle's left/right split.
+"""Scripted experts: success rate over seeded episodes (no cameras), obstacle's left/right split,
+pick_place_multi's episodes that moved the named cube to the named pad (`realised`).
 
     .venv/bin/python benchmarks/sim_expert.py [--episodes 100]
 
@@ -29,10 +30,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=100)
     args = ap.parse_args()
-    for cfg in (preset("env", "obstacle"), preset("env", "pick_place", cameras=[])):
+    for cfg in (preset("env", "obstacle"), preset("env", "pick_place", cameras=[]),
+                preset("env", "pick_place_multi", cameras=[])):
         env = make_env(cfg)
         teleop = ScriptedTeleop(None, env, seed=0)
-        ok, sides, frames, collisions = 0, [], 0, 0
+        ok, sides, frames, collisions, followed = 0, [], 0, 0, 0
         t0 = time.perf_counter()
         for ep in range(args.episodes):
             seed = episode_seed(0, ep, 0)
@@ -46,6 +48,8 @@ def main() -> None:
             ok += bool(info["is_success"])
             collisions += bool(info.get("collision", False))
             sides.append(teleop.metadata.get("expert_side"))
+            goal = {k: info["episode_metadata"].get(k) for k in env.instruction_choices()}
+            followed += bool(goal) and env.realised([]) == goal
         wall = time.perf_counter() - t0
         line = (f"{cfg.name}: expert success {ok}/{args.episodes} = {100 * ok / args.episodes:.0f}% "
                 f"(target >= 95%), mean {frames / args.episodes:.0f} frames/episode, "
@@ -54,6 +58,8 @@ def main() -> None:
             left = sides.count("left")
             line += (f"; left/right {left}/{args.episodes - left} "
                      f"({100 * left / args.episodes:.0f}% left, target 40-60%); collisions {collisions}")
+        if cfg.name == "pick_place_multi":
+            line += f"; named cube on the named pad {followed}/{args.episodes}"
         print(line)
 
 

@@ -43,8 +43,9 @@ def make(task: str, variant: str, visual: str | None):
     from robo.config import preset
     from robo.env.obstacle.task import ObstacleEnv
     from robo.env.pick_place.task import PickPlaceEnv
+    from robo.env.pick_place_multi.task import PickPlaceMultiEnv
 
-    cls = ObstacleEnv if task == "obstacle" else PickPlaceEnv
+    cls = {"obstacle": ObstacleEnv, "pick_place": PickPlaceEnv, "pick_place_multi": PickPlaceMultiEnv}[task]
     cfg = preset("env", task, image_size=96, **({"cameras": ["top"]} if task == "obstacle" else {}))
     if variant == "default":
         return cls(cfg, fast_visual=False)
@@ -97,7 +98,8 @@ def main() -> None:
     if args.ablate:
         variants.update(ablations())
     results: dict[tuple[str, str], dict[str, float]] = {}
-    for task, cams in (("obstacle", ["top"]), ("pick_place", ["top", "wrist"])):
+    for task, cams in (("obstacle", ["top"]), ("pick_place", ["top", "wrist"]),
+                       ("pick_place_multi", ["top", "wrist"])):
         envs = {name: make(task, name, vis) for name, vis in variants.items()}
         for env in envs.values():
             settle(env)
@@ -110,10 +112,10 @@ def main() -> None:
         for env in envs.values():
             env.close()
     names = list(variants)
-    print(f"{'task/camera':<18}" + "".join(f"{n:>22}" for n in names) + f"{'tuned/default':>15}")
+    print(f"{'task/camera':<24}" + "".join(f"{n:>22}" for n in names) + f"{'tuned/default':>15}")
     for (task, cam), res in results.items():
         row = "".join(f"{res[n]:>18.0f} f/s" for n in names)
-        print(f"{task + '/' + cam:<18}{row}{res['tuned'] / res['default']:>14.1f}x")
+        print(f"{task + '/' + cam:<24}{row}{res['tuned'] / res['default']:>14.1f}x")
     worst = min(res["tuned"] for res in results.values())
     print(f"slowest tuned camera: {worst:.0f} frames/s per 96x96 camera (target >= 500) -> "
           f"{'PASS' if worst >= 500 else 'BELOW TARGET'}")

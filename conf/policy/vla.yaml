@@ -16,6 +16,7 @@ vision:                 # feature-map cells become tokens: keypoints and feature
 lr: 5.0e-4
 weight_decay: 1.0e-4
 mask_padding: false
+task_words: []
 use_ema: false
 ema_power: 0.75
 ema_max_decay: 0.9999
@@ -32,3 +33,8 @@ num_inference_steps: 10
 time_beta_alpha: 1.5    # SmolVLA / pi0: more weight on the noisy end
 time_beta_beta: 1.0
 time_max: 0.999
+backbone:               # a local Hugging Face VLM as the prefix instead of MiniLM + the prefix transformer
+  path: null            # its folder (e.g. SmolVLM2, Idefics3 layout; a causal LM for state-only tasks); never downloaded
+  layers: null          # first N decoder layers of its text model (SmolVLA's recipe); null: half, rounded up
+  freeze: true          # frozen: not saved, the checkpoint records the folder's identity; false: fine-tuned and saved
+  dtype: float32        # float32 | bfloat16 | float16 (bfloat16 on a GPU halves its memory)

@@ -77,6 +77,7 @@ policy:
   lr: 0.001
   weight_decay: 1.0e-06
   mask_padding: false
+  task_words: []
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -232,6 +233,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -265,6 +267,7 @@ policies:
     lr: 0.0005
     weight_decay: 0.0001
     mask_padding: true
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -304,6 +307,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -347,6 +351,7 @@ policies:
     lr: 0.001
     weight_decay: 1.0e-06
     mask_padding: false
+    task_words: []
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -387,6 +392,7 @@ policies:
     lr: 0.0005
     weight_decay: 0.0001
     mask_padding: false
+    task_words: []
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -403,3 +409,8 @@ policies:
     time_beta_alpha: 1.5
     time_beta_beta: 1.0
     time_max: 0.999
+    backbone:
+      path: null
+      layers: null
+      freeze: true
+      dtype: float32

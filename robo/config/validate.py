@@ -47,12 +47,20 @@ def check_node(key: str, value: Any, schema: type | None) -> DictConfig:
     if missing:
         raise ConfigError(f"{key}.{missing[0]} has no value: every value lives in conf/; set it in "
                           f"the YAML under {_where(key)}")
+    _check(key, typed)
+    return typed
+
+
+def _check(key: str, typed: DictConfig) -> None:
+    """The schema's checks (Schema.__post_init__), nested nodes first so that an error names its full key."""
+    for name, child in typed.items():
+        if isinstance(child, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(child)):
+            _check(f"{key}.{name}", child)
     try:
-        OmegaConf.to_object(typed)  # the schema's checks (Schema.__post_init__)
+        OmegaConf.to_object(typed)
     except Invalid as exc:
         bad = OmegaConf.select(typed, exc.key, default=None)
         raise ConfigError(f"bad value {key}.{exc.key}={bad}: {exc.message}") from None
-    return typed
 
 
 def validate(cfg: DictConfig) -> DictConfig:

@@ -19,6 +19,7 @@ use one instance per thread or process.
 from __future__ import annotations
 
 import math
+import re
 from collections import deque
 from collections.abc import Mapping
 from typing import Any
@@ -70,6 +71,7 @@ class Policy(nn.Module):
         self.state_keys = [k for k in STATE_KEYS if k in features]
         self.image_keys = camera_keys(config, list(features))
         self.state_dim = sum(_numel(features[k]["shape"]) for k in self.state_keys)
+        self.task_words = [w.lower() for w in config.task_words]
         if not self.state_keys and not self.image_keys:
             raise RoboError("dataset has neither observation.state nor cameras: nothing to condition on")
         used = [*self.state_keys, *self.image_keys, "action"]
@@ -103,7 +105,7 @@ class Policy(nn.Module):
     def obs_feature_dim(self) -> int:
         """Size of one frame's flat feature vector (state + camera features)."""
         cams = len(self.image_keys) * (self.image_encoder.feature_dim if self.image_encoder else 0)
-        return self.state_dim + cams
+        return self.state_dim + cams + len(self.task_words)
 
     @property
     def device(self) -> torch.device:
@@ -138,21 +140,36 @@ class Policy(nn.Module):
         pad = x[:, :1].expand(-1, n - x.shape[1], *x.shape[2:])  # too short: repeat the oldest
         return torch.cat([pad, x], 1)
 
+    def task_words_of(self, obs: Mapping[str, Any], b: int) -> torch.Tensor:
+        """(B, W) multi-hot: which of policy.task_words each instruction names (whole words)."""
+        tasks = obs.get("task") if hasattr(obs, "get") else None
+        if tasks is None:
+            raise RoboError(f"policy.task_words={self.task_words}: this batch has no 'task' (the instruction); "
+                            "annotate the dataset (robo annotate) or give the instruction")
+        tasks = [tasks] * b if isinstance(tasks, str) else list(tasks)
+        said = [set(re.findall(r"[\w-]+", str(t).lower())) for t in tasks]
+        return torch.tensor([[float(w in s) for w in self.task_words] for s in said], device=self.device)
+
     def normalize_obs(self, obs: Mapping[str, Any]) -> dict[str, torch.Tensor]:
         missing = [k for k in (*self.state_keys, *self.image_keys) if k not in obs]
         if missing:
             raise RoboError(f"observation lacks {missing}; the policy was trained on them")
-        return {k: self.normalizer.normalize(k, self._window(obs, k))
-                for k in (*self.state_keys, *self.image_keys)}
+        nobs = {k: self.normalizer.normalize(k, self._window(obs, k)) for k in (*self.state_keys, *self.image_keys)}
+        if self.task_words:  # constant over the window: the instruction does not change within it
+            b = next(iter(nobs.values())).shape[0]
+            nobs["task_words"] = self.task_words_of(obs, b)[:, None].expand(-1, self.config.n_obs_steps, -1)
+        return nobs
 
     def encode_obs(self, nobs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """Normalised obs windows -> (B, T, obs_feature_dim): state and per-camera features."""
         parts = [nobs[k].flatten(2) for k in self.state_keys]
+        if self.task_words:
+            parts.append(nobs["task_words"])
         if self.image_keys:
             imgs = torch.stack([nobs[k] for k in self.image_keys], 2)  # (B, T, ncam, C, H, W)
             b, t, n = imgs.shape[:3]
             feats = self.image_encoder(imgs.flatten(0, 2)).reshape(b, t, n * self.image_encoder.feature_dim)
-            parts.append(feats)
+            parts.insert(len(self.state_keys), feats)  # state, cameras, task words: as before without them
         return torch.cat(parts, -1)
 
     # ---- training ------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, ClassVar, Optional
 
 from robo.config.schema import Invalid, Schema, param
 from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS
@@ -54,11 +54,20 @@ class PolicyConfig(Schema):
     weight_decay: float = param("AdamW weight decay (train.weight_decay overrides)")
     mask_padding: bool = param("true: steps past an episode's end are left out of the loss; false: learnt "
                                "(the last action repeated, so the policy holds still at the goal)")
+    task_words: list[str] = param("a task-id control without language: the instruction enters as a multi-hot "
+                                  "of which of these words it names (e.g. the objects and targets); [] for none")
     use_ema: bool = param("serve an exponential moving average of the weights")
     ema_power: float = param("EMA warm-up: decay = 1 - (1 + step) ** -power")
     ema_max_decay: float = param("EMA decay cap")
 
+    # whether the policy's observation encoding (Policy.encode_obs) carries task_words
+    task_words_supported: ClassVar[bool] = True
+
     def check(self) -> None:
+        if self.task_words and not self.task_words_supported:
+            raise Invalid("task_words", f"{self.name} does not read task words: set [] (or use bc, diffusion, flow)")
+        if len({w.lower() for w in self.task_words}) != len(self.task_words):
+            raise Invalid("task_words", f"{self.task_words}: list each word once")
         bad = {k: v for k, v in self.normalization.items() if v not in NORMALIZATION_MODES}
         if bad:
             key, mode = next(iter(bad.items()))

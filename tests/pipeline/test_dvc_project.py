@@ -6,6 +6,7 @@ import importlib
 import re
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,22 +33,37 @@ def test_paths_are_never_written_twice() -> None:
         assert not re.search(rf"(?<![\w/$]){re.escape(value)}(?![\w])", text), value
 
 
-def test_pick_place_pipeline_is_generated_from_the_default_one() -> None:
+PIPELINES = {"pick_place": "pick_place", "language": "pick_place_multi"}  # folder -> its task
+
+
+@pytest.mark.parametrize("name", sorted(PIPELINES))
+def test_task_pipelines_are_generated_from_the_default_one(name: str) -> None:
     from robo.config.pipelines import render
 
-    text = render(ROOT, "pick_place")
-    assert (ROOT / "pipelines" / "pick_place" / "dvc.yaml").read_text() == text
-    # eval draws the overlay picture for obstacle only: the pick_place DAG must not expect one
+    text = render(ROOT, name)
+    assert (ROOT / "pipelines" / name / "dvc.yaml").read_text() == text
+    # eval draws the overlay picture for obstacle only: these DAGs must not expect one
     assert "overlay.png" not in text and "episodes.jsonl" in text
 
 
-def test_pick_place_params_are_fresh(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", sorted(PIPELINES))
+def test_task_pipeline_params_are_fresh(tmp_path: Path, name: str) -> None:
     from robo.config.compose import write_params
 
+    assert sorted(p.name for p in (ROOT / "pipelines").iterdir() if p.is_dir()) == sorted(PIPELINES)
     fresh = tmp_path / "params.yaml"
-    write_params(fresh, ["+experiment=pick_place_cpu"], ROOT)
-    assert (ROOT / "pipelines" / "pick_place" / "params.yaml").read_text() == fresh.read_text()
-    assert yaml.safe_load(fresh.read_text())["env"]["name"] == "pick_place"
+    write_params(fresh, [f"+experiment={name}_cpu"], ROOT)
+    assert (ROOT / "pipelines" / name / "params.yaml").read_text() == fresh.read_text()
+    assert yaml.safe_load(fresh.read_text())["env"]["name"] == PIPELINES[name]
+
+
+def test_language_pipeline_compares_vla_with_its_controls() -> None:
+    params = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
+    assert params["pipeline"]["policies"] == ["vla", "flow_task_id", "flow"]
+    words = params["policies"]["flow_task_id"]["task_words"]
+    assert words == [*params["env"]["objects"], *params["env"]["targets"]]
+    assert params["policies"]["flow"]["task_words"] == [] and params["policies"]["flow_task_id"]["name"] == "flow"
+    assert set(params["eval"]["ablations"]) == {"blank", "swap"}
 
 
 # Code that cannot change what a stage computes: output formatting, tracking, errors, writer locks,

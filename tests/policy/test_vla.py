@@ -53,10 +53,10 @@ STATS = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in 
 WORDS = {"go left": -1.0, "go right": 1.0}
 
 
-def _train(name: str, steps: int = 250):
+def _train(name: str, steps: int = 250, **values):
     """The state is always 0; the chunk is all -1 for "go left", all +1 for "go right"."""
     torch.manual_seed(0)
-    cfg = tiny_policy(name, cameras=[])
+    cfg = tiny_policy(name, cameras=[], **values)
     policy = make_policy(cfg, STATE, STATS)
     opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
     b = 64
@@ -81,6 +81,17 @@ def _train(name: str, steps: int = 250):
 def test_vla_follows_an_instruction_the_no_task_control_cannot_read():
     assert _train("vla") >= 0.95
     assert _train("flow") <= 0.7  # no task input: a side at random, whatever it is told
+    assert _train("flow", task_words=["left", "right"]) >= 0.95  # the task-id control reads its words
+
+
+def test_task_words_are_a_multi_hot_of_whole_words():
+    policy = make_policy(tiny_policy("bc", cameras=[], task_words=["red", "Left"]), STATE, STATS)
+    got = policy.task_words_of({"task": ["put the red cube on the left pad", "the reddish one", "LEFT"]}, 3)
+    assert got.tolist() == [[1.0, 1.0], [0.0, 0.0], [0.0, 1.0]]
+    with pytest.raises(RoboError, match="task_words.*has no 'task'"):
+        policy.compute_loss({"observation.state": torch.zeros(2, 1, 1), "action": torch.zeros(2, 8, 1)})
+    with pytest.raises(Exception, match="act does not read task words"):
+        tiny_policy("act", cameras=[], task_words=["red"])
 
 
 def test_checkpoint_records_the_encoder_and_loading_checks_it(tmp_path):

@@ -9,6 +9,8 @@ forearm points forward (+x) and the tool points down. Servos hold the links agai
 The scripted expert plans a top-down grasp: Cartesian keyframes (above the cube, at the cube,
 lift, above the bin, lower, release), interpolated with a minimum-jerk profile and turned into
 absolute joint targets by Jacobian IK at every control step.
+
+`ArmTask` (the arm on its table) and the expert's `plan` are shared with `pick_place_multi`.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ BIN_HEIGHT = 0.035
 BIN_FLOOR = 0.004
 IK_STRIDE = 3  # the expert solves IK on every third control step
 
-XML = """
-<mujoco model="pick_place">
+# The arm on its table; a task puts its camera and objects in {scene}.
+MODEL = """
+<mujoco model="{model}">
   <compiler angle="radian"/>
   <option integrator="implicitfast" cone="elliptic" impratio="5"/>
   {visual}
@@ -47,18 +50,7 @@ XML = """
     <light pos="0.1 0 1.2" dir="0 0 -1" directional="true" castshadow="false" diffuse="0.45 0.45 0.45"
            specular="0 0 0"/>
     <geom name="table" class="solid" type="plane" size="0.5 0.5 0.5" rgba="0.8 0.78 0.74 1"/>
-    <camera name="top" pos="0.13 -0.04 0.62" xyaxes="1 0 0 0 1 0" fovy="42"/>
-    <body name="bin" pos="0.1 -0.16 0">
-      <geom class="solid" type="box" size="{bh} {bh} {bf}" pos="0 0 {bf}" rgba="0.25 0.45 0.75 1"/>
-      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
-      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="-{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
-      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 {bx} {bz}" rgba="0.25 0.45 0.75 1"/>
-      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 -{bx} {bz}" rgba="0.25 0.45 0.75 1"/>
-    </body>
-    <body name="cube" pos="0.18 0 {ch}">
-      <freejoint name="cube"/>
-      <geom name="cube" class="solid" type="box" size="{ch} {ch} {ch}" mass="0.03" rgba="0.9 0.2 0.15 1"/>
-    </body>
+{scene}
     <geom name="base" type="cylinder" size="0.04 0.025" pos="0 0 0.025" rgba="0.15 0.15 0.17 1"/>
     <body name="turret" pos="0 0 0.05" gravcomp="1">
       <joint name="shoulder_pan" axis="0 0 1" range="-2.0 2.0"/>
@@ -111,31 +103,79 @@ XML = """
 </mujoco>
 """
 
+SCENE = """\
+    <camera name="top" pos="0.13 -0.04 0.62" xyaxes="1 0 0 0 1 0" fovy="42"/>
+    <body name="bin" pos="0.1 -0.16 0">
+      <geom class="solid" type="box" size="{bh} {bh} {bf}" pos="0 0 {bf}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bw} {bh} {bz}" pos="-{bx} 0 {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 {bx} {bz}" rgba="0.25 0.45 0.75 1"/>
+      <geom class="solid" type="box" size="{bh} {bw} {bz}" pos="0 -{bx} {bz}" rgba="0.25 0.45 0.75 1"/>
+    </body>
+    <body name="cube" pos="0.18 0 {ch}">
+      <freejoint name="cube"/>
+      <geom name="cube" class="solid" type="box" size="{ch} {ch} {ch}" mass="0.03" rgba="0.9 0.2 0.15 1"/>
+    </body>"""
 
-class PickPlaceEnv(MujocoTask):
+
+class ArmTask(MujocoTask):
+    """The arm on its table, at home; subclasses put a camera and objects in `scene_xml()`."""
+
     joints = (*ARM, "gripper")
     robot_type = "sim_so100"
+    model_name = "pick_place"
+
+    def scene_xml(self) -> str:
+        raise NotImplementedError
 
     def build_xml(self, fast_visual: bool = True) -> str:
-        h = BIN_HALF
-        return XML.format(
-            visual=visual_block(self.cfg.image_size, fast_visual), ch=self.cfg.cube_size / 2,
-            bh=h, bw=BIN_WALL / 2, bz=BIN_HEIGHT / 2, bf=BIN_FLOOR / 2, bx=h - BIN_WALL / 2,
-        )
+        return MODEL.format(model=self.model_name, visual=visual_block(self.cfg.image_size, fast_visual),
+                            scene=self.scene_xml())
 
     def __init__(self, cfg, fast_visual: bool = True):
         super().__init__(cfg, fast_visual)
-        m = self.model
-        name = lambda kind, n: mujoco.mj_name2id(m, kind, n)  # noqa: E731
-        self._cube_body = name(mujoco.mjtObj.mjOBJ_BODY, "cube")
-        self._bin_body = name(mujoco.mjtObj.mjOBJ_BODY, "bin")
-        self._cube_geom = name(mujoco.mjtObj.mjOBJ_GEOM, "cube")
-        self._fingers = {name(mujoco.mjtObj.mjOBJ_GEOM, "finger_l"), name(mujoco.mjtObj.mjOBJ_GEOM, "finger_r")}
-        cube_joint = name(mujoco.mjtObj.mjOBJ_JOINT, "cube")
-        self._cube_qadr = m.jnt_qposadr[cube_joint]
-        self._cube_vadr = m.jnt_dofadr[cube_joint]
-        self._finger_r_adr = m.jnt_qposadr[name(mujoco.mjtObj.mjOBJ_JOINT, "finger_r")]
+        self._fingers = {self.mj_id(mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("finger_l", "finger_r")}
+        self._finger_r_adr = self.model.jnt_qposadr[self.mj_id(mujoco.mjtObj.mjOBJ_JOINT, "finger_r")]
         self.home = np.array([0.0, -0.55, 0.1, 0.45, 0.0, 0.01])  # tool down, clear of the cubes
+
+    def mj_id(self, kind: mujoco.mjtObj, name: str) -> int:
+        return mujoco.mj_name2id(self.model, kind, name)
+
+    def free_joint(self, name: str) -> tuple[int, int]:
+        """(qpos, qvel) addresses of a free joint."""
+        j = self.mj_id(mujoco.mjtObj.mjOBJ_JOINT, name)
+        return int(self.model.jnt_qposadr[j]), int(self.model.jnt_dofadr[j])
+
+    def place_cube(self, qadr: int, xy: np.ndarray, yaw: float) -> None:
+        """A cube's free joint at (x, y) on the table, turned by yaw."""
+        self.data.qpos[qadr:qadr + 3] = [xy[0], xy[1], self.cfg.cube_size / 2]
+        self.data.qpos[qadr + 3:qadr + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+
+    def go_home(self) -> None:
+        self.data.qpos[self.qpos_adr] = self.home
+        self.data.qpos[self._finger_r_adr] = self.home[-1]
+        self.data.ctrl[: len(self.joints)] = self.home
+
+    def touches_fingers(self, geom: int) -> bool:
+        for i in range(self.data.ncon):
+            g = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
+            if geom in g and g & self._fingers:
+                return True
+        return False
+
+
+class PickPlaceEnv(ArmTask):
+    def scene_xml(self) -> str:
+        h = BIN_HALF
+        return SCENE.format(ch=self.cfg.cube_size / 2, bh=h, bw=BIN_WALL / 2, bz=BIN_HEIGHT / 2,
+                            bf=BIN_FLOOR / 2, bx=h - BIN_WALL / 2)
+
+    def __init__(self, cfg, fast_visual: bool = True):
+        super().__init__(cfg, fast_visual)
+        self._cube_body = self.mj_id(mujoco.mjtObj.mjOBJ_BODY, "cube")
+        self._bin_body = self.mj_id(mujoco.mjtObj.mjOBJ_BODY, "bin")
+        self._cube_geom = self.mj_id(mujoco.mjtObj.mjOBJ_GEOM, "cube")
+        self._cube_qadr, self._cube_vadr = self.free_joint("cube")
 
     def _randomize(self, rng: np.random.Generator) -> dict:
         c = self.cfg
@@ -143,12 +183,8 @@ class PickPlaceEnv(MujocoTask):
         yaw = float(rng.uniform(*c.cube_yaw))
         bin_xy = np.asarray(c.bin_center) + rng.uniform(-1, 1, 2) * np.asarray(c.bin_jitter)
         self.model.body_pos[self._bin_body, :2] = bin_xy
-        q = self._cube_qadr
-        self.data.qpos[q:q + 3] = [cube[0], cube[1], c.cube_size / 2]
-        self.data.qpos[q + 3:q + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-        self.data.qpos[self.qpos_adr] = self.home
-        self.data.qpos[self._finger_r_adr] = self.home[-1]
-        self.data.ctrl[: len(self.joints)] = self.home
+        self.place_cube(self._cube_qadr, cube, yaw)
+        self.go_home()
         return {
             "cube": [round(float(v), 6) for v in cube], "cube_yaw": round(yaw, 6),
             "bin": [round(float(v), 6) for v in bin_xy],
@@ -161,11 +197,7 @@ class PickPlaceEnv(MujocoTask):
         return self.model.body_pos[self._bin_body, :2].copy()
 
     def cube_touches_fingers(self) -> bool:
-        for i in range(self.data.ncon):
-            g = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
-            if self._cube_geom in g and g & self._fingers:
-                return True
-        return False
+        return self.touches_fingers(self._cube_geom)
 
     def _evaluate(self) -> tuple[bool, bool]:
         p = self.cube_position()
@@ -185,7 +217,7 @@ class PickPlaceEnv(MujocoTask):
 class PickPlaceExpert:
     """Top-down grasp planned in Cartesian space, executed as absolute joint targets."""
 
-    def __init__(self, env: PickPlaceEnv):
+    def __init__(self, env: ArmTask):
         self.env = env
         self.ik = SiteIK(env.model, "grip", list(ARM))
         self.metadata: dict = {}
@@ -196,16 +228,21 @@ class PickPlaceExpert:
 
     def reset(self, obs: dict, info: dict, rng: np.random.Generator | None = None,
               mode: str | None = None) -> None:
-        env, c = self.env, self.env.cfg
         meta = info["episode_metadata"]
-        cube, yaw, bin_xy = np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"])
+        drop_z = BIN_FLOOR + self.env.cfg.cube_size + 0.022
+        self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z)
+
+    def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float) -> None:
+        """Pick the cube at `cube` (x, y; turned by yaw), let go of it over `place` with the grip
+        site at height drop_z."""
+        env, c = self.env, self.env.cfg
         grasp_z = c.cube_size / 2 + 0.005
-        carry_z, drop_z = 0.10, BIN_FLOOR + c.cube_size + 0.022
+        carry_z = 0.10
         pan_cube = np.arctan2(cube[1], cube[0])
         # The cube is symmetric every quarter turn: grasp with the smallest wrist roll.
         k = np.round((pan_cube - yaw) / (np.pi / 2))
         grasp_yaw = yaw + k * np.pi / 2
-        bin_yaw = grasp_yaw + np.arctan2(bin_xy[1], bin_xy[0]) - pan_cube  # same roll at the bin
+        place_yaw = grasp_yaw + np.arctan2(place[1], place[0]) - pan_cube  # same roll there
         q = env.home[: len(ARM)].copy()
         p0, _ = self.ik.forward(q)
         s = 1.0 / max(float(c.expert_speed), 1e-3)
@@ -215,10 +252,10 @@ class PickPlaceExpert:
             ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_OPEN, 0.6 * s),
             ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_CLOSED, 0.35 * s),
             ((cube[0], cube[1], carry_z), grasp_yaw, GRIP_CLOSED, 0.6 * s),
-            ((bin_xy[0], bin_xy[1], carry_z), bin_yaw, GRIP_CLOSED, 1.0 * s),
-            ((bin_xy[0], bin_xy[1], drop_z), bin_yaw, GRIP_CLOSED, 0.45 * s),
-            ((bin_xy[0], bin_xy[1], drop_z), bin_yaw, GRIP_OPEN, 0.3 * s),
-            ((bin_xy[0], bin_xy[1], carry_z), bin_yaw, GRIP_OPEN, 0.45 * s),
+            ((place[0], place[1], carry_z), place_yaw, GRIP_CLOSED, 1.0 * s),
+            ((place[0], place[1], drop_z), place_yaw, GRIP_CLOSED, 0.45 * s),
+            ((place[0], place[1], drop_z), place_yaw, GRIP_OPEN, 0.3 * s),
+            ((place[0], place[1], carry_z), place_yaw, GRIP_OPEN, 0.45 * s),
         ]
         pos, yaw_now, grip = np.asarray(p0), 0.0, float(env.home[-1])
         plan, worst = [], 0.0

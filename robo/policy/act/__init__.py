@@ -14,6 +14,7 @@ from robo.policy.config import PolicyConfig
 
 @dataclass
 class ACTConfig(PolicyConfig):
+    task_words_supported = False
     dim_model: int = param("transformer width", min=1)
     n_heads: int = param("attention heads", min=1)
     dim_feedforward: int = param("feed-forward width", min=1)

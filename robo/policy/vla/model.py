@@ -35,6 +35,28 @@ class VLAPolicy(Policy):
     def __init__(self, config, features, stats, *, load_pretrained: bool = True):
         super().__init__(config, features, stats, load_pretrained=load_pretrained)
         d = config.dim_model
+        self.backbone = None
+        if config.backbone.path is not None:  # a local Hugging Face VLM reads cameras, instruction and state
+            from robo.policy.vla.backbone import HFBackbone
+
+            self.image_encoder = None  # the VLM's own vision encoder reads the cameras
+            self.backbone = HFBackbone(config.backbone, self.state_dim, len(self.image_keys), config.max_tokens, d,
+                                       load_pretrained=load_pretrained)
+        else:
+            self._build_prefix(config, d)
+        self.action_in = nn.Linear(self.action_dim, d)
+        self.time_in = nn.Sequential(nn.Linear(d, d), nn.SiLU(), nn.Linear(d, d))
+        self.action_pos = nn.Parameter(torch.randn(1, config.horizon, d) * 0.02)
+        expert = nn.TransformerDecoderLayer(d, config.n_heads, config.dim_feedforward, config.dropout,
+                                            activation="gelu", batch_first=True, norm_first=True)
+        self.expert = nn.TransformerDecoder(expert, config.n_expert_layers)
+        self.expert_norm = nn.LayerNorm(d)
+        self.velocity = nn.Linear(d, self.action_dim)
+        self.register_buffer("causal", torch.triu(torch.full((config.horizon, config.horizon), -math.inf), 1),
+                             persistent=False)
+
+    def _build_prefix(self, config, d: int) -> None:
+        """The built-in prefix: frozen MiniLM + state / image-cell projections + a small transformer."""
         self.language = LanguageEncoder(config.encoder, config.max_tokens)  # frozen: not a submodule
         self.lang_in = nn.Linear(self.language.dim, d)
         self.state_in = nn.Linear(self.state_dim, d) if self.state_dim else None
@@ -48,22 +70,19 @@ class VLAPolicy(Policy):
                                            activation="gelu", batch_first=True, norm_first=True)
         self.prefix = (nn.TransformerEncoder(layer, config.n_prefix_layers, enable_nested_tensor=False)
                        if config.n_prefix_layers else None)
-        self.action_in = nn.Linear(self.action_dim, d)
-        self.time_in = nn.Sequential(nn.Linear(d, d), nn.SiLU(), nn.Linear(d, d))
-        self.action_pos = nn.Parameter(torch.randn(1, config.horizon, d) * 0.02)
-        expert = nn.TransformerDecoderLayer(d, config.n_heads, config.dim_feedforward, config.dropout,
-                                            activation="gelu", batch_first=True, norm_first=True)
-        self.expert = nn.TransformerDecoder(expert, config.n_expert_layers)
-        self.expert_norm = nn.LayerNorm(d)
-        self.velocity = nn.Linear(d, self.action_dim)
-        self.register_buffer("causal", torch.triu(torch.full((config.horizon, config.horizon), -math.inf), 1),
-                             persistent=False)
 
     # ---- what the checkpoint records about the frozen encoder -----------------------------------
     def extra_config(self) -> dict:
+        if self.backbone is not None:
+            return {"backbone": self.backbone.identity}
         return {"language": self.language.identity}
 
     def check_extra_config(self, extra: dict, where: str) -> None:
+        if self.backbone is not None:
+            if "backbone" not in extra:
+                raise RoboError(f"{where}: a vla checkpoint without its backbone's identity")
+            self.backbone.check_identity(extra["backbone"], where)
+            return
         if "language" not in extra:
             raise RoboError(f"{where}: a vla checkpoint without its language encoder's identity")
         self.language.check_identity(extra["language"], where)
@@ -84,6 +103,10 @@ class VLAPolicy(Policy):
         """(B, P, d) prefix tokens and their (B, P) padding mask (True: padding)."""
         ref = next(iter(nobs.values()))
         b = ref.shape[0]
+        if self.backbone is not None:
+            images = [self.normalizer.unnormalize(k, nobs[k][:, -1]) for k in self.image_keys]  # pixels in [0, 1]
+            state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1) if self.state_keys else None
+            return self.backbone(images, state, self._tasks(batch, b))
         tokens, pads = [], []
         if self.state_in is not None:
             state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1)

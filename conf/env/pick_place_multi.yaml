@@ -1,0 +1,25 @@
+name: pick_place_multi
+task: put the named cube on the named pad
+instructions:                    # {object}: a colour of `objects`; {target}: a name of `targets`
+  - put the {object} cube on the {target} pad
+  - place the {object} block onto the {target} target
+  - move the {object} cube to the {target} pad
+heldout_instructions:            # eval only
+  - pick up the {object} cube and set it on the {target} pad
+  - the {target} pad needs the {object} block
+fps: 30
+physics_substeps: 10
+episode_seconds: 8.0             # the expert takes ~4.8 s (pick_place's plan), pads are a little further
+cameras: [top, wrist]
+image_size: 96
+objects: [red, green, blue]
+targets: [left, right]           # left: +y, the arm's left hand as it faces +x
+target_centers: [[0.11, 0.175], [0.11, -0.175]]
+target_jitter: [0.01, 0.01]
+target_size: 0.07
+cube_x: [0.11, 0.21]             # within the arm's reach (~0.24 m) with the tool pointing down
+cube_y: [-0.1, 0.1]
+cube_yaw: [-0.785, 0.785]
+cube_size: 0.03
+cube_spacing: 0.065              # the open fingers reach 4 cm from the grasp centre
+expert_speed: 1.0

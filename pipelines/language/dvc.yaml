@@ -1,0 +1,193 @@
+# Generated from the top-level dvc.yaml by `robo pipeline language`; do not edit by hand.
+# Parameters: pipelines/language/params.yaml (`robo compose +experiment=language_cpu -o pipelines/language/params.yaml`).
+stages:
+  calibrate:
+    cmd: robo calibrate --params pipelines/language/params.yaml
+    deps:
+    - stages/calibrate.py
+    - robo/atomic.py
+    - robo/dataset
+    - robo/env
+    - robo/robot
+    outs:
+    - ${paths.calibration}
+    params:
+    - pipelines/language/params.yaml:
+      - env
+      - robot
+      - calibrate
+    wdir: ../..
+  record:
+    cmd: robo record --params pipelines/language/params.yaml
+    deps:
+    - ${paths.calibration}
+    - stages/record.py
+    - robo/atomic.py
+    - robo/dataset
+    - robo/env
+    - robo/robot
+    - robo/teleop
+    outs:
+    - ${paths.raw_dataset}
+    params:
+    - pipelines/language/params.yaml:
+      - env
+      - robot
+      - teleop
+      - record
+    wdir: ../..
+  validate:
+    cmd: robo validate --params pipelines/language/params.yaml
+    deps:
+    - ${paths.raw_dataset}
+    - ${paths.calibration}
+    - stages/validate.py
+    - robo/atomic.py
+    - robo/dataset
+    - robo/env
+    - robo/robot
+    metrics:
+    - ${paths.validation}:
+        cache: false
+    params:
+    - pipelines/language/params.yaml:
+      - validate
+      - env
+    wdir: ../..
+  annotate:
+    cmd: robo annotate --params pipelines/language/params.yaml
+    deps:
+    - ${paths.raw_dataset}
+    - ${paths.validation}
+    - stages/annotate.py
+    - robo/atomic.py
+    - robo/dataset
+    outs:
+    - ${paths.annotated_dataset}
+    params:
+    - pipelines/language/params.yaml:
+      - annotate
+    wdir: ../..
+  stats:
+    cmd: robo stats --params pipelines/language/params.yaml
+    deps:
+    - ${paths.annotated_dataset}
+    - stages/stats.py
+    - robo/atomic.py
+    - robo/dataset
+    outs:
+    - ${paths.dataset}
+    params:
+    - pipelines/language/params.yaml:
+      - stats
+    wdir: ../..
+  train:
+    do:
+      cmd: robo train --params pipelines/language/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
+      deps:
+      - ${paths.dataset}
+      - stages/train.py
+      - robo/atomic.py
+      - robo/dataset
+      - robo/policy
+      - robo/train
+      metrics:
+      - ${paths.checkpoints}/${item}_metrics.json:
+          cache: false
+      outs:
+      - ${paths.checkpoints}/${item}
+      params:
+      - pipelines/language/params.yaml:
+        - policies.${item}
+        - train
+      plots:
+      - ${paths.checkpoints}/${item}_loss.tsv:
+          cache: false
+          x: step
+          y: loss
+      wdir: ../..
+    foreach: ${pipeline.policies}
+  eval:
+    do:
+      cmd: robo eval --params pipelines/language/params.yaml paths.checkpoint=${paths.checkpoints}/${item}
+        paths.evaluation=${paths.evaluations}/${item}
+      deps:
+      - ${paths.checkpoints}/${item}
+      - ${paths.dataset}
+      - ${paths.calibration}
+      - stages/eval.py
+      - robo/atomic.py
+      - robo/dataset
+      - robo/env
+      - robo/eval
+      - robo/policy
+      - robo/robot
+      - robo/train
+      metrics:
+      - ${paths.evaluations}/${item}/metrics.json:
+          cache: false
+      outs:
+      - ${paths.evaluations}/${item}/rollouts
+      - ${paths.evaluations}/${item}/episodes.jsonl
+      params:
+      - pipelines/language/params.yaml:
+        - eval
+        - env
+        - robot
+      wdir: ../..
+    foreach: ${pipeline.policies}
+  report:
+    cmd: robo report --params pipelines/language/params.yaml
+    deps:
+    - ${paths.evaluations}
+    - stages/report.py
+    - robo/atomic.py
+    - robo/eval
+    metrics:
+    - ${paths.report}/metrics.json:
+        cache: false
+    outs:
+    - ${paths.report}/report.md:
+        cache: false
+    - ${paths.report}/success.png:
+        cache: false
+    params:
+    - pipelines/language/params.yaml:
+      - pipeline
+      - report
+    plots:
+    - ${paths.report}/success.json:
+        cache: false
+        template: bar_horizontal
+        x: policy
+        y: success_rate
+    wdir: ../..
+  deploy:
+    do:
+      cmd: robo deploy --params pipelines/language/params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${item}
+        paths.deployment=${paths.deployments}/${item}
+      deps:
+      - ${paths.checkpoints}/${item}
+      - ${paths.calibration}
+      - stages/deploy.py
+      - robo/atomic.py
+      - robo/dataset
+      - robo/deploy
+      - robo/env
+      - robo/eval
+      - robo/policy
+      - robo/robot
+      - robo/train
+      metrics:
+      - ${paths.deployments}/${item}/metrics.json:
+          cache: false
+      outs:
+      - ${paths.deployments}/${item}/latency.png
+      - ${paths.deployments}/${item}/episodes.jsonl
+      params:
+      - pipelines/language/params.yaml:
+        - deploy
+        - env
+        - robot
+      wdir: ../..
+    foreach: ${pipeline.policies}

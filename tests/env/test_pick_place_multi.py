@@ -1,0 +1,156 @@
+"""pick_place_multi: the named cube on the named pad — expert, failures, realised, images, config, CLI."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from robo_testing import preset
+from robo_testing import robo as run_robo
+
+from robo.env import make_env
+from robo.errors import ConfigError
+
+OFF = "tracking.enabled=false"
+
+
+def play(env, seed: int, **goal):
+    """One expert episode on `seed`, the expert told `goal` (e.g. object="red") instead of the
+    episode's own; returns the final info."""
+    obs, info = env.reset(seed=seed)
+    told = {**info, "episode_metadata": {**info["episode_metadata"], **goal}}
+    expert = env.expert()
+    expert.reset(obs, told, np.random.default_rng(seed))
+    for _ in range(env.max_steps):
+        obs, _, terminated, truncated, info = env.step(expert.act(obs))
+        if terminated or truncated:
+            break
+    return info
+
+
+def test_expert_puts_the_named_cube_on_the_named_pad():
+    env = make_env(preset("env", "pick_place_multi", cameras=[]))
+    won, goals = 0, set()
+    for seed in range(20):
+        info = play(env, seed)
+        meta = info["episode_metadata"]
+        goals.add((meta["object"], meta["target"]))
+        if info["is_success"]:
+            won += 1
+            assert env.realised([]) == {"object": meta["object"], "target": meta["target"]}, seed
+            assert info["step"] < env.max_steps
+    assert won >= 18, f"expert succeeded on {won}/20"
+    assert {o for o, _ in goals} == {"red", "green", "blue"} and {t for _, t in goals} == {"left", "right"}
+
+
+def test_an_expert_sent_to_another_cube_fails_early():
+    env = make_env(preset("env", "pick_place_multi", cameras=[]))
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        meta = info["episode_metadata"]
+        other = next(o for o in env.objects if o != meta["object"])
+        info = play(env, seed, object=other)
+        assert info["failure"] and not info["is_success"], seed
+        assert info["step"] < env.max_steps  # the wrong cube on the pad ended it
+        realised = env.realised([])
+        assert realised == {"object": other, "target": meta["target"]} and realised["object"] != meta["object"]
+    # the right cube on the wrong pad is no success either
+    _, info = env.reset(seed=2)
+    meta = info["episode_metadata"]
+    wrong_pad = next(t for t in env.targets if t != meta["target"])
+    info = play(env, 2, target=wrong_pad)
+    assert info["failure"] and not info["is_success"]
+    assert env.realised([]) == {"object": meta["object"], "target": wrong_pad}
+
+
+def pixel(env, camera: str, point) -> tuple[int, int]:
+    """(row, column) of a world point in a camera's image."""
+    cam = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    d = env.data.cam_xmat[cam].reshape(3, 3).T @ (np.asarray(point) - env.data.cam_xpos[cam])
+    f = env.image_size / 2 / np.tan(np.radians(env.model.cam_fovy[cam]) / 2)
+    return int(env.image_size / 2 - f * d[1] / -d[2]), int(env.image_size / 2 + f * d[0] / -d[2])
+
+
+def test_each_cube_shows_its_colour_from_the_top_and_the_pads_are_grey():
+    env = make_env(preset("env", "pick_place_multi", cameras=["top"]))
+    for seed in (0, 1, 2):
+        obs, info = env.reset(seed=seed)
+        top = obs["observation.images.top"].astype(int)
+        for name, p in zip(env.objects, env.cube_positions(), strict=True):
+            rgb = top[pixel(env, "top", p + np.array([0, 0, env.cfg.cube_size / 2]))]
+            assert int(np.argmax(rgb)) == ["red", "green", "blue"].index(name), (seed, name, rgb)
+            assert rgb.max() - rgb.min() > 60, (seed, name, rgb)
+        goal = env.objects.index(info["episode_metadata"]["object"])
+        assert np.argmax(top[pixel(env, "top", env.cube_positions()[goal])]) == goal
+        for xy in env.pad_positions():
+            rgb = top[pixel(env, "top", [*xy, 0.002])]
+            assert rgb.max() - rgb.min() < 15 and rgb.mean() < 170, rgb  # grey, darker than the table
+    env.close()
+
+
+def test_episodes_draw_goals_and_spaced_cubes_the_instructions_can_name():
+    from robo.dataset.instructions import missing_fields, render
+
+    cfg = preset("env", "pick_place_multi", cameras=[], episode_seconds=0.1)
+    env = make_env(cfg)
+    assert env.instruction_choices() == {"object": ["red", "green", "blue"], "target": ["left", "right"]}
+    seen = set()
+    for seed in range(60):
+        _, info = env.reset(seed=seed)
+        meta = info["episode_metadata"]
+        seen.add((meta["object"], meta["target"]))
+        xy = np.array([v[:2] for v in meta["cubes"].values()])
+        gaps = np.linalg.norm(xy[:, None] - xy[None], axis=2)[np.triu_indices(3, 1)]
+        assert gaps.min() >= cfg.cube_spacing and list(meta["cubes"]) == cfg.objects
+        assert (xy[:, 0] >= cfg.cube_x[0]).all() and (xy[:, 0] <= cfg.cube_x[1]).all()
+        np.testing.assert_allclose(env.pad_positions(), list(meta["pads"].values()), atol=1e-6)
+        for t in [*cfg.instructions, *cfg.heldout_instructions]:
+            assert missing_fields(t, meta) == []
+    assert len(seen) == 6  # every cube with every pad
+    assert render(cfg.instructions[0], meta) == f"put the {meta['object']} cube on the {meta['target']} pad"
+    _, again = env.reset(seed=59)
+    assert again["episode_metadata"] == meta
+
+
+def test_realised_names_the_cube_on_a_pad_or_the_one_moved_furthest():
+    env = make_env(preset("env", "pick_place_multi", cameras=[]))
+    env.reset(seed=4)
+    assert env.realised([]) == {}  # nothing moved
+    q = env._qadr
+    env.data.qpos[q[1]] += 0.005
+    assert env.realised([]) == {}  # under a centimetre
+    env.data.qpos[q[2]:q[2] + 3] += [0.0, 0.03, 0.05]  # lifted, held up
+    assert env.realised([]) == {"object": "blue", "target": None}
+    env.data.qpos[q[0]:q[0] + 2] = env.pad_positions()[1]  # red put on the right pad
+    assert env.realised([]) == {"object": "red", "target": "right"}
+
+
+@pytest.mark.parametrize(("values", "message"), [
+    ({"targets": ["left"], "target_centers": [[0.11, 0.175]]}, r"env\.targets=\['left'\]: name at least two pads"),
+    ({"objects": ["red", "pink"]}, r"env\.objects=.*unknown colour 'pink'"),
+    ({"objects": ["red", "red"]}, r"env\.objects=.*names must differ"),
+    ({"target_centers": [[0.11, 0.175]]}, r"env\.target_centers=.*one \[x, y\] per target"),
+    ({"target_centers": [[0.15, 0.05], [0.11, -0.175]]}, r"pad 'left' overlaps the cubes' start region"),
+    ({"target_centers": [[0.11, 0.175], [0.13, 0.19]]}, r"pads 'left' and 'right' overlap"),
+    ({"cube_spacing": 0.01}, r"env\.cube_spacing=0\.01: .*overlap"),
+])
+def test_bad_values_are_rejected_on_one_line(values, message):
+    with pytest.raises(ConfigError, match=message) as exc:
+        preset("env", "pick_place_multi", **values)
+    assert "\n" not in str(exc.value)
+
+
+def test_record_through_the_cli_names_object_and_target(project):
+    from robo.dataset.reader import DatasetMeta
+
+    r = run_robo("record", "--cfg", "env=pick_place_multi", "env.objects=[red,pink]", OFF, cwd=project)
+    assert r.returncode == 2 and "unknown colour 'pink'" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert run_robo("calibrate", "env=pick_place_multi", OFF, cwd=project).returncode == 0
+    r = run_robo("record", "env=pick_place_multi", "record.episodes=2", "env.image_size=32", OFF, cwd=project)
+    assert r.returncode == 0, r.stderr
+    meta = DatasetMeta(project / "data/raw")
+    assert meta.tasks == ["put the named cube on the named pad"]
+    for ep in range(2):
+        m = meta.episode_metadata(ep)
+        assert m["object"] in ("red", "green", "blue") and m["target"] in ("left", "right") and m["success"]
+        assert set(m["cubes"]) == {"red", "green", "blue"} and set(m["pads"]) == {"left", "right"}
