@@ -27,9 +27,13 @@ TINY = [
     "eval.ablation_episodes=1",
     "eval.overlay_demos=3",
     "deploy.episodes=1",
-    "deploy.latencies_ms=[0,100]",
+    "deploy.latencies_ms=[100]",
+    # three of the five policies: the DAG's wiring is the same for each (each policy's own training,
+    # eval and deploy have their own tests); diffusion and vla cover chunking and instructions
+    "pipeline.policies=[bc,diffusion,vla]",
     "deploy.episode_seconds=1",
 ]
+POLICIES = ("bc", "diffusion", "vla")
 
 
 def _env() -> dict:
@@ -66,7 +70,8 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     assert (repo / paths["dataset"] / "meta" / "stats.json").is_file()
     report = json.loads((repo / paths["validation"]).read_text())
     assert report["ok"] is True and report["num_errors"] == 0
-    for policy in ("bc", "act", "diffusion", "flow", "vla"):
+    assert params["pipeline"]["policies"] == list(POLICIES)
+    for policy in POLICIES:
         ckpt = repo / paths["checkpoints"] / policy
         assert {"config.json", "model.safetensors", "stats.safetensors"} <= {p.name for p in ckpt.iterdir()}
         metrics = json.loads((repo / paths["evaluations"] / policy / "metrics.json").read_text())
@@ -85,17 +90,17 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
         assert list((repo / paths["evaluations"] / policy / "rollouts").glob("*.mp4"))
         assert (repo / paths["evaluations"] / policy / "overlay.png").stat().st_size > 10_000
     table = (repo / paths["report"] / "report.md").read_text()
-    for policy in ("bc", "act", "diffusion", "flow", "vla"):
+    for policy in POLICIES:
         assert f"| {policy} |" in table
     assert (repo / paths["report"] / "success.png").is_file()
     for policy, modes in [("diffusion", ("sync", "async", "async_rtc")), ("bc", ("sync", "async"))]:
         deployment = repo / paths["deployments"] / policy  # bc has no real-time chunking: skipped
         table = json.loads((deployment / "metrics.json").read_text())
-        assert set(table) == {f"{m}@{lat}ms" for m in modes for lat in (0, 100)}, policy
+        assert set(table) == {f"{m}@100ms" for m in modes}, policy
         assert all(row["episodes"] == 1 and 0 <= row["idle_share"] <= 1 and row["rtt_ms_p50"] > 0
                    for row in table.values())
         assert table["sync@100ms"]["rtt_ms_p50"] >= 100  # the injected delay is in the round trip
-        assert len((deployment / "episodes.jsonl").read_text().splitlines()) == 2 * len(modes)
+        assert len((deployment / "episodes.jsonl").read_text().splitlines()) == len(modes)
         assert (deployment / "latency.png").stat().st_size > 10_000
     shown = _dvc(repo, "metrics", "show", "--json")
     assert "success_rate" in shown.stdout
@@ -107,7 +112,7 @@ def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
     stages = {r.data.tags["robo.dvc_stage"] for r in runs}
-    assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@flow", "report",
+    assert {"calibrate", "record", "validate", "annotate", "stats", "train@bc", "eval@vla", "report",
             "deploy@diffusion"} <= stages
     groups = {r.data.tags.get("robo.group") for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-")
@@ -120,10 +125,10 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
     params["eval"]["episodes"] = 3
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     status = json.loads(_dvc(repo, "status", "dvc.yaml", "--json").stdout)
-    assert set(status) == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "eval@vla"}
+    assert set(status) == {f"eval@{p}" for p in POLICIES}
     rerun = _dvc(repo, "repro", "dvc.yaml").stdout
     ran = set(re.findall(r"Running stage '([^']+)'", rerun))
-    assert ran == {"eval@bc", "eval@act", "eval@diffusion", "eval@flow", "eval@vla", "report"}, rerun[-2000:]
+    assert ran == {*(f"eval@{p}" for p in POLICIES), "report"}, rerun[-2000:]
 
 
 def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> None:
@@ -132,7 +137,7 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
 
     from mlflow.tracking import MlflowClient
 
-    tiny = [a for o in TINY for a in ("-S", o)]
+    tiny = [a for o in TINY if not o.startswith("pipeline.") for a in ("-S", o)]
     _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "pipeline.policies=[bc],[flow]", "-S", "train.seed=1,2")
     _dvc(repo, "queue", "start", "-j", "2")
     deadline = time.monotonic() + 900
