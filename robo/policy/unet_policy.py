@@ -13,6 +13,7 @@ from __future__ import annotations
 import torch
 
 from robo.policy.base import Policy
+from robo.policy.rtc import soft_mask
 from robo.policy.unet import ConditionalUnet1D
 from robo.policy.unet_sampler import FastUNet
 
@@ -127,14 +128,7 @@ class UNetChunkPolicy(Policy):
         n = min(n, self.config.horizon - offset)
         target = torch.zeros(b, self.config.horizon, a, device=prefix.device)
         target[:, offset:offset + n] = prefix[:, :n]
-        w = torch.zeros(self.config.horizon, device=prefix.device)
-        for j in range(n):
-            if j < delay:
-                w[offset + j] = 1.0
-            else:  # Black et al.'s soft mask: c (e^c - 1) / (e - 1), c from 1 down to 0 over the rest
-                c = (n - j) / (n - delay + 1)
-                w[offset + j] = c * (torch.e ** c - 1) / (torch.e - 1)
-        return target, w[None, :, None]
+        return target, soft_mask(n, delay, self.config.horizon, offset, prefix.device)
 
     def predict_normalized(self, nobs, batch, generator):
         cond = self.global_cond(nobs)

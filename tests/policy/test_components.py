@@ -182,3 +182,14 @@ def test_policy_prediction_follows_weight_changes():
     moved = build(2)
     moved.load_state_dict(policy.state_dict())
     assert torch.equal(chunk(policy), chunk(moved)) and not torch.allclose(chunk(policy), chunk(other))
+
+
+def test_rtc_soft_mask_freezes_the_delay_then_decays_to_zero():
+    from robo.policy.rtc import soft_mask
+
+    w = soft_mask(5, 2, 8, offset=1)[0, :, 0].tolist()
+    assert w[0] == 0.0 and w[1:3] == [1.0, 1.0]  # before now: free; the delay: frozen
+    cs = [(5 - j) / 4 for j in (2, 3, 4)]  # c from 3/4 down to 1/4 over the rest of the queue
+    assert w[3:6] == pytest.approx([c * (math.e ** c - 1) / (math.e - 1) for c in cs])
+    assert w[6:] == [0.0, 0.0] and w[2] > w[3] > w[4] > w[5] > 0
+    assert soft_mask(20, 1, 8).shape == (1, 8, 1)  # a queue longer than the chunk: cut

@@ -19,6 +19,7 @@ from torch import nn
 from robo.errors import RoboError
 from robo.policy.base import Policy
 from robo.policy.language import LanguageEncoder
+from robo.policy.rtc import soft_mask
 
 
 def time_embedding(t: torch.Tensor, dim: int) -> torch.Tensor:
@@ -180,11 +181,7 @@ class VLAPolicy(Policy):
                 target = torch.zeros(queued.shape[0], self.config.horizon, self.action_dim, device=prefix.device)
                 n = min(queued.shape[1], self.config.horizon)
                 target[:, :n] = self.normalizer.normalize("action", queued[:, :n])
-                weights = torch.zeros(self.config.horizon, device=prefix.device)
-                for j in range(n):  # Black et al.'s soft mask: 1 while frozen, then decaying to 0
-                    c = 1.0 if j < delay else (n - j) / (n - delay + 1)
-                    weights[j] = 1.0 if j < delay else c * (math.e ** c - 1) / (math.e - 1)
-                weights = weights[None, :, None]
+                weights = soft_mask(n, delay, self.config.horizon, device=prefix.device)
                 b, k = prefix.shape[0], self.config.num_inference_steps
                 expert = ExpertCache(self, prefix, pad, self._times())
                 x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
