@@ -93,6 +93,11 @@ class MujocoTask(gym.Env):
         the hand path and the final state; None: this task's instructions ask nothing checkable."""
         return None
 
+    def failure_mode(self) -> str | None:
+        """Why the episode just ended without success (e.g. "missed_grasp"), from its final state
+        and what the task tracked during it; None: this task does not classify its failures."""
+        return None
+
     def instruction_choices(self) -> dict[str, list[str]]:
         """The values each instruction field can take in this task (e.g. {"expert_side": ["left",
         "right"]}): eval's swapped-instruction ablation tells the policy another of them."""

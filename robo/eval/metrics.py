@@ -59,6 +59,9 @@ def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
     if any(e.get("collision") is not None for e in episodes):
         out["collision_rate"] = sum(bool(e.get("collision")) for e in episodes) / n
+    modes = [e["failure_mode"] for e in episodes if not e["success"] and e.get("failure_mode")]
+    if modes:  # why the failures failed, as shares of all episodes (with success_rate: sum 1)
+        out["failure_modes"] = {m: modes.count(m) / n for m in sorted(set(modes), key=lambda m: -modes.count(m))}
     out.update(_instruction_figures(episodes))  # did what the instruction said (e.g. its side)
     for phrasing in ("seen", "heldout"):
         mine = [e for e in episodes if e.get("phrasing") == phrasing]

@@ -16,6 +16,8 @@ def _row(policy: str, m: dict[str, Any]) -> dict[str, Any]:
 
 
 def _pct(v: Any) -> str:
+    if isinstance(v, str):
+        return v
     return f"{v:.0%}" if isinstance(v, (int, float)) else "–"
 
 
@@ -29,8 +31,15 @@ EXTRA = [
 ]
 
 
+def _modes(r: dict[str, Any]) -> str | None:
+    modes = r.get("failure_modes")
+    return ", ".join(f"{m} {v:.0%}" for m, v in modes.items()) if modes else None
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     extra = [(h, f) for h, f in EXTRA if any(f(r) is not None for r in rows)]
+    if any(_modes(r) for r in rows):
+        extra.append(("failures", _modes))
     lines = [
         "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |"
         + "".join(f" {h} |" for h, _ in extra),

@@ -137,6 +137,7 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         "followed": followed,
         "wrong_object": wrong_object,
         "success": bool(info.get("is_success")),
+        "failure_mode": None if info.get("is_success") else env.failure_mode(),
         "collision": info.get("collision"),
         "return": total,
         "length": steps,

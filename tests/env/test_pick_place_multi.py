@@ -54,6 +54,7 @@ def test_an_expert_sent_to_another_cube_fails_early():
         assert info["step"] < env.max_steps  # the wrong cube on the pad ended it
         realised = env.realised([])
         assert realised == {"object": other, "target": meta["target"]} and realised["object"] != meta["object"]
+        assert env.failure_mode() == "wrong_object"
     # the right cube on the wrong pad is no success either
     _, info = env.reset(seed=2)
     meta = info["episode_metadata"]
@@ -61,6 +62,7 @@ def test_an_expert_sent_to_another_cube_fails_early():
     info = play(env, 2, target=wrong_pad)
     assert info["failure"] and not info["is_success"]
     assert env.realised([]) == {"object": meta["object"], "target": wrong_pad}
+    assert env.failure_mode() == "wrong_target"
 
 
 def pixel(env, camera: str, point) -> tuple[int, int]:

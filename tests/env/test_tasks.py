@@ -232,3 +232,31 @@ def test_obstacle_realised_side_is_the_side_the_hand_passed_the_post_on():
             done = term or trunc
         assert env.realised(path) == {"expert_side": expert.metadata["expert_side"]}, seed
     env.close()
+
+
+def test_pick_place_classifies_its_failures():
+    """Never lifted: missed_grasp; carried and still held at the time limit: held_at_timeout;
+    carried and let go short of the bin: dropped."""
+    env = make_env(preset("env", "pick_place", cameras=[], episode_seconds=2.0))
+    env.reset(seed=3)
+    for _ in range(env.max_steps):  # holding still at home
+        env.step(env.home)
+    assert env.failure_mode() == "missed_grasp"
+    env = make_env(preset("env", "pick_place", cameras=[], episode_seconds=3.0))
+    _, actions, _, info, _ = rollout(env, 3)  # the expert cut off at 3 s, the cube in the air
+    assert not info["is_success"] and env.failure_mode() == "held_at_timeout"
+    plan = np.concatenate([actions, np.repeat(actions[-1:], 30, 0)])
+    plan[80:, -1] = 0.032  # the same plan with the gripper opened in mid-carry
+    env = make_env(preset("env", "pick_place", cameras=[], episode_seconds=4.0))
+    *_, info, _ = rollout(env, 3, plan=plan)
+    assert not info["is_success"] and env.failure_mode() == "dropped"
+
+
+def test_obstacle_failures_are_collisions_or_timeouts():
+    env = make_env(preset("env", "obstacle", episode_seconds=1.0))
+    obs, _ = env.reset(seed=0)
+    for _ in range(env.max_steps):
+        env.step(obs["observation.state"][:2])  # standing still: never reaches the goal
+    assert env.failure_mode() == "timeout"
+    env.collision = True
+    assert env.failure_mode() == "collision"

@@ -30,6 +30,21 @@ def test_summarize_counts_success_collision_and_latency() -> None:
     assert m["latency_ms_p50"] == 2.0 and m["success_ci_low"] < 0.75 < m["success_ci_high"]
 
 
+def test_failure_modes_are_shares_of_all_episodes_and_reach_the_report(tmp_path: Path) -> None:
+    modes = [None, None, "missed_grasp", "missed_grasp", "dropped"]
+    eps = [{"success": m is None, "failure_mode": m, "return": 0.0, "length": 5, "chunk_latency_ms": [1.0]}
+           for m in modes]
+    m = summarize(eps)
+    assert m["failure_modes"] == {"missed_grasp": 0.4, "dropped": 0.2}
+    assert list(m["failure_modes"]) == ["missed_grasp", "dropped"]  # most frequent first
+    assert m["success_rate"] + sum(m["failure_modes"].values()) == pytest.approx(1.0)
+    (tmp_path / "eval" / "act").mkdir(parents=True)
+    (tmp_path / "eval" / "act" / "metrics.json").write_text(json.dumps(m))
+    report(tmp_path / "eval", ["act"], tmp_path / "rep", preset("report"))
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "failures |" in table and "| missed_grasp 40%, dropped 20% |" in table
+
+
 def test_summarize_instruction_families_wrong_objects_and_ablations() -> None:
     def ep(obj, got, success, phrasing="seen", ablation=None):
         realised = {"object": got, "target": "left"} if got else {}

@@ -151,6 +151,9 @@ class ObstacleEnv(MujocoTask):
     def instruction_choices(self) -> dict[str, list[str]]:
         return {"expert_side": ["left", "right"]}
 
+    def failure_mode(self) -> str:
+        return "collision" if self.collision else "timeout"  # touched the post / never reached the goal
+
     def expert(self) -> ObstacleExpert:
         return ObstacleExpert(self)
 

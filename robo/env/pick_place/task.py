@@ -30,6 +30,7 @@ BIN_HALF = 0.05  # bin outer half width
 BIN_WALL = 0.004
 BIN_HEIGHT = 0.035
 BIN_FLOOR = 0.004
+LIFTED = 0.02  # failure modes: a cube raised this far off the table was grasped (m)
 IK_STRIDE = 3  # the expert solves IK on every third control step
 
 # The arm on its table; a task puts its camera and objects in {scene}.
@@ -156,6 +157,34 @@ class ArmTask(MujocoTask):
         self.data.qpos[self._finger_r_adr] = self.home[-1]
         self.data.ctrl[: len(self.joints)] = self.home
 
+    # --- failure modes: what happened to the cube the task is about --------------------------------
+    def watched_cube(self) -> tuple[int, int]:
+        """(qpos address, geom) of the cube the episode must place."""
+        raise NotImplementedError
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._max_lift = 0.0
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        out = super().step(action)
+        qadr, _ = self.watched_cube()
+        self._max_lift = max(self._max_lift, float(self.data.qpos[qadr + 2]) - self.cfg.cube_size / 2)
+        return out
+
+    def failure_mode(self) -> str:
+        """fell_off_table | missed_grasp (never lifted 2 cm) | held_at_timeout | dropped (lifted,
+        then let go short of the target)."""
+        qadr, geom = self.watched_cube()
+        z = float(self.data.qpos[qadr + 2])
+        if z < -0.05:
+            return "fell_off_table"
+        if getattr(self, "_max_lift", 0.0) < LIFTED:
+            return "missed_grasp"
+        if self.touches_fingers(geom):
+            return "held_at_timeout"
+        return "dropped"
+
     def touches_fingers(self, geom: int) -> bool:
         for i in range(self.data.ncon):
             g = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
@@ -195,6 +224,9 @@ class PickPlaceEnv(ArmTask):
 
     def bin_position(self) -> np.ndarray:
         return self.model.body_pos[self._bin_body, :2].copy()
+
+    def watched_cube(self) -> tuple[int, int]:
+        return self._cube_qadr, self._cube_geom
 
     def cube_touches_fingers(self) -> bool:
         return self.touches_fingers(self._cube_geom)

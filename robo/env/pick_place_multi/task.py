@@ -14,7 +14,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from robo.env.pick_place.task import ArmTask, PickPlaceExpert
+from robo.env.pick_place.task import LIFTED, ArmTask, PickPlaceExpert
 from robo.env.pick_place_multi import COLOURS
 from robo.errors import RoboError
 
@@ -136,6 +136,20 @@ class PickPlaceMultiEnv(ArmTask):
 
     def instruction_choices(self) -> dict[str, list[str]]:
         return {"object": list(self.objects), "target": list(self.targets)}
+
+    def watched_cube(self) -> tuple[int, int]:
+        return int(self._qadr[self._goal[0]]), self._geoms[self._goal[0]]
+
+    def failure_mode(self) -> str:
+        """wrong_object (another cube put on a pad, or moved while the named one was not lifted) |
+        wrong_target (the named cube on the other pad) | the single-cube modes of the named cube."""
+        done = self.realised([])
+        if done.get("object") not in (None, self.objects[self._goal[0]]):
+            if done.get("target") is not None or self._max_lift < LIFTED:
+                return "wrong_object"
+        elif done.get("target") not in (None, self.targets[self._goal[1]]):
+            return "wrong_target"
+        return super().failure_mode()
 
     def expert(self) -> PickPlaceMultiExpert:
         return PickPlaceMultiExpert(self)
