@@ -70,3 +70,24 @@ def test_the_policy_reads_its_camera(name):
     # blanking the camera moves the prediction
     moved = (predict(policy, x) - predict(policy, x, blank=True)).abs().mean().item()
     assert moved > 0.2, (name, moved)
+
+
+def test_act_tells_its_cameras_apart():
+    """Swapping two cameras' images changes ACT's prediction; without the camera embedding the
+    transformer sees the same set of tokens (the issue's bug) and predicts exactly the same."""
+    feats = {**FEATS, "observation.images.wrist": FEATS["observation.images.top"]}
+    stats = {**STATS, "observation.images.wrist": STATS["observation.images.top"]}
+    torch.manual_seed(0)
+    policy = make_policy(tiny_policy("act", cameras=None), feats, stats).eval()
+    a, b = squares(torch.tensor([0.2, 0.7])), squares(torch.tensor([0.9, 0.1]))
+
+    def chunk(top, wrist):
+        obs = {"observation.state": torch.zeros(2, 2), "observation.images.top": top,
+               "observation.images.wrist": wrist}
+        return policy.predict_action_chunk(obs, torch.Generator().manual_seed(0))
+
+    assert policy.image_keys == ["observation.images.top", "observation.images.wrist"]
+    assert not torch.allclose(chunk(a, b), chunk(b, a), atol=1e-6)
+    with torch.no_grad():
+        policy.camera_embed.zero_()
+    assert torch.allclose(chunk(a, b), chunk(b, a), atol=1e-5)

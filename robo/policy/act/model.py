@@ -69,6 +69,9 @@ class ACTPolicy(Policy):
         self.queries = nn.Parameter(torch.randn(1, h, d) * 0.02)
         self.action_head = nn.Linear(d, self.action_dim)
         nn.init.normal_(self.token_pos, std=0.02)
+        # which camera a feature-map cell comes from: the cells of every camera share image_pos
+        self.camera_embed = nn.Parameter(torch.zeros(len(self.image_keys), 1, d))
+        nn.init.normal_(self.camera_embed, std=0.02)
         self._chunks: deque = deque(maxlen=h)
 
     def _state(self, nobs) -> torch.Tensor | None:
@@ -96,9 +99,9 @@ class ACTPolicy(Policy):
         tokens = [self.latent_in(z)[:, None] + self.token_pos[:, :1]]
         if state is not None:
             tokens.append(self.state_in(state)[:, None] + self.token_pos[:, 1:2])
-        for key in self.image_keys:
+        for i, key in enumerate(self.image_keys):
             fmap = self.image_in(self.image_encoder.feature_map(nobs[key][:, -1]))
-            tokens.append(fmap.flatten(2).transpose(1, 2) + self.image_pos)
+            tokens.append(fmap.flatten(2).transpose(1, 2) + self.image_pos + self.camera_embed[i])
         memory = self.encoder(torch.cat(tokens, 1))
         out = self.decoder(self.queries.expand(b, -1, -1), memory)
         return self.action_head(out)
