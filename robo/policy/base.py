@@ -163,13 +163,13 @@ class Policy(nn.Module):
     def encode_obs(self, nobs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         """Normalised obs windows -> (B, T, obs_feature_dim): state and per-camera features."""
         parts = [nobs[k].flatten(2) for k in self.state_keys]
-        if self.task_words:
-            parts.append(nobs["task_words"])
         if self.image_keys:
             imgs = torch.stack([nobs[k] for k in self.image_keys], 2)  # (B, T, ncam, C, H, W)
             b, t, n = imgs.shape[:3]
             feats = self.image_encoder(imgs.flatten(0, 2)).reshape(b, t, n * self.image_encoder.feature_dim)
-            parts.insert(len(self.state_keys), feats)  # state, cameras, task words: as before without them
+            parts.append(feats)
+        if self.task_words:
+            parts.append(nobs["task_words"])
         return torch.cat(parts, -1)
 
     # ---- training ------------------------------------------------------------------------------
