@@ -167,9 +167,10 @@ stages:
 
   # Asynchronous inference in simulation, per policy: its checkpoint behind the policy server, the
   # robot client's control loop at the task's rate, sync vs async vs async + real-time chunking under
-  # deploy.latencies_ms of injected latency (benchmarks/deploy_latency.py runs the full table).
+  # deploy.latencies_ms of injected latency (benchmarks/deploy_latency.py runs the full table),
+  # for the policies of pipeline.deployed.
   deploy:
-    foreach: ${pipeline.policies}
+    foreach: ${pipeline.deployed}
     do:
       cmd: >-
         robo deploy --params params.yaml deploy.action=bench

@@ -114,6 +114,8 @@ pipeline:
   - diffusion
   - flow
   - vla
+  deployed:
+  - vla
 calibrate:
   overwrite: true
   min_range_ticks: 200

@@ -157,7 +157,10 @@ def compose_command(
             write_params(fresh, list(overrides or []), root)
             from omegaconf import OmegaConf
 
+            from robo.config.validate import check_deployed
+
             validate(OmegaConf.load(fresh))
+            check_deployed(OmegaConf.load(fresh), str(output))
             text = fresh.read_text()
         _write_or_check(target, text, check, "is stale against conf/: run `robo compose` and commit it")
     except (typer.Exit, typer.Abort):

@@ -16,6 +16,7 @@ eval:
   episodes: 30
 pipeline:
   policies: [bc, act, diffusion, flow]   # one task, one instruction: vla is compared on obstacle
+  deployed: [act, diffusion]             # the best one here, and the one with real-time chunking
 # Half-width camera encoders ([16, 32, 64] instead of [32, 64, 128]): diffusion's step on two
 # 96x96 cameras drops from 0.41 s to 0.22 s here, which buys 3000 steps for each policy.
 policies:

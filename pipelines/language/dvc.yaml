@@ -190,4 +190,4 @@ stages:
         - env
         - robot
       wdir: ../..
-    foreach: ${pipeline.policies}
+    foreach: ${pipeline.deployed}

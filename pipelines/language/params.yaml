@@ -118,6 +118,8 @@ pipeline:
   - vla
   - flow_task_id
   - flow
+  deployed:
+  - vla
 calibrate:
   overwrite: true
   min_range_ticks: 200

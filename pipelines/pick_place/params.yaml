@@ -107,6 +107,9 @@ pipeline:
   - act
   - diffusion
   - flow
+  deployed:
+  - act
+  - diffusion
 calibrate:
   overwrite: true
   min_range_ticks: 200

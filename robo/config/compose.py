@@ -132,6 +132,9 @@ def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
         raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(cfg, DictConfig):
         raise ConfigError(f"{path}: expected a mapping of config nodes at the top level")
+    from robo.config.validate import check_deployed
+
+    check_deployed(cfg, str(path))  # the file as DVC wrote it; a stage's own overrides may narrow the lists
     for item in overrides or []:
         key, sep, value = item.partition("=")
         if not sep:

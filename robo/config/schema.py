@@ -107,6 +107,8 @@ class TrackingConfig(Schema):
 class PipelineConfig(Schema):
     policies: list[str] = param("policies the DVC pipeline trains, evaluates and compares, in table "
                                 "order; each from its preset under `policies`")
+    deployed: list[str] = param("policies of `policies` the pipeline's deploy stage benchmarks behind the "
+                                "policy server (deploy@<p>); [] for none")
 
 
 # Root nodes of the spine; plugin kinds map to their registry ('module:NAME', imported lazily).

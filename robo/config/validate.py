@@ -102,6 +102,18 @@ def _check_pipeline(cfg: DictConfig) -> None:
                               f"{suggest(str(name), presets) if presets else ''}")
 
 
+def check_deployed(cfg: DictConfig, source: str) -> None:
+    """A DVC parameter file deploys only policies it trains: a sweep that sets pipeline.policies
+    (`dvc exp run -S`) must also set pipeline.deployed, or deploy@<p> would find no checkpoint."""
+    pipeline = cfg.get("pipeline") or {}
+    trained = list(pipeline.get("policies") or [])
+    for name in pipeline.get("deployed") or []:
+        if name not in trained:
+            raise ConfigError(f"{source}: pipeline.deployed names '{name}' but pipeline.policies={trained} does not "
+                              f"train it: add it there, or set pipeline.deployed to a subset (e.g. -S "
+                              f"'pipeline.deployed=[]')")
+
+
 def typed(node: Any) -> Any:
     """A validated config node as its schema dataclass (plain Python values, fast attribute access)."""
     if dataclasses.is_dataclass(node):

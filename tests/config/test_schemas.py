@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import pytest
 from omegaconf import OmegaConf
@@ -100,6 +101,21 @@ def test_train_help_lists_the_policy_and_train_parameters():
 def test_pipeline_policies_need_their_presets():
     with pytest.raises(ConfigError, match=r"pipeline.policies names 'mine'.*policies.mine"):
         validate(compose(["pipeline.policies=[bc,mine]"], root=ROOT))
+
+
+def test_a_parameter_file_deploys_only_policies_it_trains(tmp_path):
+    cfg = compose(["pipeline.policies=[bc,flow]"], root=ROOT)
+    assert list(validate(cfg).pipeline.deployed) == ["vla"]  # one stage's own run ignores the deploy list
+    OmegaConf.save(cfg, tmp_path / "params.yaml")  # what `dvc exp run -S pipeline.policies=[bc,flow]` leaves
+    out = robo("calibrate", "--params", str(tmp_path / "params.yaml"), "tracking.enabled=false", cwd=ROOT)
+    assert out.returncode != 0 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert re.search(r"params.yaml: pipeline.deployed names 'vla' but pipeline.policies=\['bc', 'flow'\].*"
+                     r"pipeline.deployed=\[\]", out.stderr), out.stderr
+    bad = robo("compose", "pipeline.policies=[bc,flow]", "-o", str(tmp_path / "p.yaml"), cwd=ROOT)
+    assert bad.returncode != 0 and "pipeline.deployed names 'vla'" in bad.stderr
+    ok = robo("compose", "pipeline.policies=[bc,flow]", "pipeline.deployed=[flow]", "-o", str(tmp_path / "p.yaml"),
+              cwd=ROOT)
+    assert ok.returncode == 0, ok.stderr
 
 
 def test_param_metadata_checks():

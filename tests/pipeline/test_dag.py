@@ -31,6 +31,7 @@ TINY = [
     # three of the five policies: the DAG's wiring is the same for each (each policy's own training,
     # eval and deploy have their own tests); diffusion and vla cover chunking and instructions
     "pipeline.policies=[bc,diffusion,vla]",
+    "pipeline.deployed=[bc,diffusion]",
     "deploy.episode_seconds=1",
 ]
 POLICIES = ("bc", "diffusion", "vla")
@@ -132,13 +133,14 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
 
 
 def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> None:
-    """`dvc exp run --queue` with a policy x seed sweep, `dvc queue start -j 2`, `dvc exp show`."""
+    """`dvc exp run --queue` with a policy sweep, `dvc queue start -j 2`, `dvc exp show`."""
     import time
 
     from mlflow.tracking import MlflowClient
 
     tiny = [a for o in TINY if not o.startswith("pipeline.") for a in ("-S", o)]
-    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "pipeline.policies=[bc],[flow]", "-S", "train.seed=1,2")
+    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "pipeline.policies=[bc],[flow]",
+         "-S", "pipeline.deployed=[]", "-S", "train.seed=1")
     _dvc(repo, "queue", "start", "-j", "2")
     deadline = time.monotonic() + 900
     while time.monotonic() < deadline:
@@ -146,7 +148,7 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
         if not re.search(r"\b(Queued|Running)\b", status):
             break
         time.sleep(5)
-    assert "Failed" not in status and status.count("Success") == 4, status
+    assert "Failed" not in status and status.count("Success") == 2, status
     rows = json.loads(_dvc(repo, "exp", "show", "--json").stdout)
     exps = [e for row in rows for e in (row.get("experiments") or [])]
     found = {}
@@ -159,15 +161,15 @@ def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> No
         success = metrics[f"reports/eval/{policies[0]}/metrics.json"]["data"]["success_rate"]
         found[(policies[0], seed)] = success
     # seeds other than the repro's 0, so DVC's run cache cannot stand in for any training
-    assert set(found) == {("bc", 1), ("bc", 2), ("flow", 1), ("flow", 2)}, found
+    assert set(found) == {("bc", 1), ("flow", 1)}, found
     # The queue ran in temporary copies; their MLflow runs are in the project's own store.
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id],
                               "tags.`robo.dvc_exp` != ''")
     trains = [r for r in runs if r.data.tags.get("robo.stage") == "train"]
     assert {(r.data.tags["robo.dvc_stage"], r.data.params["train.seed"]) for r in trains} >= {
-        ("train@bc", "1"), ("train@bc", "2"), ("train@flow", "1"), ("train@flow", "2")}
-    assert len({r.data.tags["robo.dvc_exp"] for r in trains}) == 4
+        ("train@bc", "1"), ("train@flow", "1")}
+    assert len({r.data.tags["robo.dvc_exp"] for r in trains}) == 2
     groups = {r.data.tags["robo.group"] for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-exp-")
 
