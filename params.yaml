@@ -189,6 +189,7 @@ eval:
   - blank
   - swap
   ablation_episodes: 10
+  camera_codec: false
   overlay_demos: 40
   device: cpu
 report:

@@ -7,5 +7,6 @@ temporal_ensemble: null
 instructions: both       # even episodes: the dataset's phrasings; odd: held-out ones
 ablations: [blank, swap] # also run with the instruction blanked / swapped for another task's
 ablation_episodes: 10
+camera_codec: false      # true: frames through the dataset's codec first (see README, Policies that see)
 overlay_demos: 40
 device: cpu

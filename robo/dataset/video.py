@@ -59,6 +59,48 @@ class EpisodeEncoder:
         return self.frames
 
 
+class CodecRoundTrip:
+    """Frames of one camera passed through a recording's codec as they come: what its frames look
+    like once decoded, for feeding live renders to a policy trained on decoded ones.
+
+    Frame i is encoded, with the recording's exact encoder options, together with the earlier
+    frames of its GOP (as the recording's encoder saw them: a key frame, then predicted ones) and
+    decoded. Encoders hold frames back for lookahead, so each frame gets a fresh, flushed encoder,
+    and the later frames a recording's lookahead would see are stood in for by one more GOP of
+    this frame. The distortion (mean absolute error to the raw frame) is within 20% of a recorded
+    file's (tests/dataset/test_video.py: AV1 ~3%, H.264 ~15% more); the bytes differ.
+    """
+
+    def __init__(self, width: int, height: int, fps: int, codec: str = "h264", crf: int = 30, gop: int = 2,
+                 pix_fmt: str = "yuv420p"):
+        self.name, self.options = encoder_options(codec, crf, gop)
+        self.size, self.fps, self.gop, self.pix_fmt = (width, height), fps, max(int(gop), 1), pix_fmt
+        self.decoder = "h264" if self.name == "libx264" else "libdav1d"
+        self.group: list[av.VideoFrame] = []
+
+    def __call__(self, image: np.ndarray) -> np.ndarray:
+        """uint8 HxWx3 RGB in, the same frame after encode + decode out."""
+        if len(self.group) == self.gop:
+            self.group = []
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24").reformat(format=self.pix_fmt)
+        self.group.append(frame)
+        enc = av.CodecContext.create(self.name, "w")
+        enc.width, enc.height = self.size
+        enc.pix_fmt, enc.time_base, enc.options = self.pix_fmt, Fraction(1, self.fps), dict(self.options)
+        packets = []
+        sequence = [*self.group, *[frame] * self.gop]
+        for i, f in enumerate(sequence):
+            f = f.reformat(format=self.pix_fmt)  # a new frame each time: its pts is its own
+            f.pts = i
+            packets += enc.encode(f)
+        packets += enc.encode(None)
+        dec = av.CodecContext.create(self.decoder, "r")
+        decoded = [f for p in packets for f in dec.decode(p)] + list(dec.decode(None))
+        if len(decoded) != len(sequence):
+            raise RoboError(f"{self.name} round trip decoded {len(decoded)} frames of {len(sequence)}")
+        return decoded[len(self.group) - 1].to_ndarray(format="rgb24")
+
+
 def concat_videos(parts: list[tuple[Path, int]], out: Path, fps: int) -> None:
     """Remux `(file, frames_to_keep)` parts one after the other into `out` (no re-encoding).
 

@@ -24,6 +24,9 @@ class EvalConfig(Schema):
                                  "blank (no instruction) | swap (another task's instruction: a policy that "
                                  "reads it does the other task); tasks without instruction choices skip them")
     ablation_episodes: int = param("episodes per ablation", min=0)
+    camera_codec: bool = param("pass each camera frame through the training dataset's video codec (its codec, "
+                               "CRF and GOP from meta/info.json) before the policy sees it, as training "
+                               "decoded them; false: raw renders")
     overlay_demos: int = param("expert demonstrations drawn in the obstacle overlay PNG", min=0)
     device: str = param("torch device of the policy")
 

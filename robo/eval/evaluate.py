@@ -56,6 +56,17 @@ def demo_paths(dataset: Path, limit: int) -> list[np.ndarray]:
     return out
 
 
+def recorded_codec(dataset: Path) -> dict[str, Any]:
+    """The video codec settings `dataset` was recorded with (robo's own record in meta/info.json)."""
+    info_path = dataset / "meta" / "info.json"
+    info = json.loads(info_path.read_text()) if info_path.is_file() else {}
+    robo = info.get("robo") or {}
+    if not {"video_codec", "crf", "gop"} <= set(robo):
+        raise RoboError(f"eval.camera_codec: {info_path} records no robo.video_codec/crf/gop (not recorded by robo "
+                        f"record): set eval.camera_codec=false")
+    return {"codec": str(robo["video_codec"]), "crf": int(robo["crf"]), "gop": int(robo["gop"])}
+
+
 def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: EvalConfig, *,
              dataset: str | Path, calibration_dir: str | Path, out: str | Path) -> dict[str, Any]:
     """`robo eval`: roll the policy of `checkpoint` out in task `env`, driving `robot` (calibrated
@@ -113,7 +124,9 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
         todo += [{"seed": seed, "phrasing": "seen", "ablation": kind} for seed in seeds[: ecfg.ablation_episodes]]
     workers = min(int(ecfg.workers), len(todo))
     jobs: list[list[dict[str, Any]]] = [todo[w::workers] for w in range(workers)]
+    codec = recorded_codec(dataset) if ecfg.camera_codec and env.cameras else None
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
+            "camera_codec": codec,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
             "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
     results: list[dict[str, Any]] = []

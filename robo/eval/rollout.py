@@ -68,13 +68,35 @@ def ablate(kind: str, template: str, instructed: dict[str, Any], choices: dict[s
     return render(template, swapped), swapped
 
 
+def through_codec(codec: dict[str, Any] | None, fps: int):
+    """obs -> obs with every camera frame passed through `codec` (a recording's codec, crf, gop),
+    one stream per camera from the episode's first frame, as recording encodes an episode."""
+    if codec is None:
+        return lambda obs: obs
+    from robo.dataset.video import CodecRoundTrip
+
+    streams: dict[str, Any] = {}
+
+    def apply(obs: dict) -> dict:
+        out = dict(obs)
+        for key, image in obs.items():
+            if key.startswith("observation.images."):
+                if key not in streams:
+                    streams[key] = CodecRoundTrip(image.shape[1], image.shape[0], fps, **codec)
+                out[key] = streams[key](image)
+        return out
+
+    return apply
+
+
 def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
                 video: Path | None = None, phrasings: list[str] | None = None,
-                ablation: str | None = None) -> dict[str, Any]:
+                ablation: str | None = None, camera_codec: dict[str, Any] | None = None) -> dict[str, Any]:
     """One episode of closed-loop control through the robot interface record and deploy use
     (sim: the servo bus, its tick quantisation and calibrated limits), chunks executed
     receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills.
-    `ablation` (blank | swap) replaces the instruction as `ablate` says."""
+    `ablation` (blank | swap) replaces the instruction as `ablate` says; `camera_codec` (a recording's
+    codec settings) passes the policy's camera frames through that codec first."""
     import torch
 
     from robo.policy.base import observation_to_batch
@@ -90,6 +112,7 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
 
             task, instructed = ablate(ablation, pick(phrasings, seed), instructed, env.instruction_choices(), seed)
     policy.reset()
+    seen = through_codec(camera_codec, env.fps)
     generator = torch.Generator().manual_seed(seed)
     latencies.clear()
     path = []
@@ -103,7 +126,7 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
             path.append(xy)
         if video is not None:
             frames.append(env.render())
-        action = policy.select_action(observation_to_batch(obs, task=task), generator)
+        action = policy.select_action(observation_to_batch(seen(obs), task=task), generator)
         robot.send_action(action[0].cpu().numpy())
         obs, info = robot.get_observation(), robot.last_info
         total += float(info.get("is_success", False))
@@ -169,7 +192,8 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
         video = job.get("video")
         record = run_episode(robot, policy, job["seed"], args["task"], latencies,
                              video=Path(video) if video else None,
-                             phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"))
+                             phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"),
+                             camera_codec=args.get("camera_codec"))
         out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation")})
     robot.disconnect()
     env.close()

@@ -168,3 +168,61 @@ def test_ablations_blank_the_instruction_or_swap_it_for_the_other_side(trained):
     families = metrics["per_instruction"]
     assert sum(f["episodes"] for f in families.values()) == 3
     assert set(families) <= {"expert_side=left", "expert_side=right"}
+
+
+def test_camera_codec_feeds_the_policy_frames_as_training_decoded_them(tmp_path):
+    """eval.camera_codec: each camera frame reaches the policy through the recording's codec
+    (one stream per camera and episode), not raw; the raw renders are left alone."""
+    import torch
+
+    from robo.dataset.video import CodecRoundTrip
+    from robo.env import make_env
+    from robo.eval.rollout import run_episode
+    from robo.robot import make_robot
+
+    cfg = config(tmp_path, "env=pick_place")
+    run_stage("calibrate", cfg)
+    env = make_env(cfg.env)
+    robot = make_robot(cfg.robot, env, str(tmp_path / "cal"))
+    robot.connect()
+    raw, seen = [], []
+    observe = robot.get_observation
+    robot.get_observation = lambda: (raw.append(o := observe()), o)[1]
+
+    class Enough(Exception):
+        pass
+
+    class Spy:
+        def reset(self):
+            pass
+
+        def select_action(self, obs, generator=None):
+            seen.append({k: v for k, v in obs.items() if k.startswith("observation.images.")})
+            if len(seen) == 5:
+                raise Enough
+            return torch.zeros(1, len(robot.specs))
+
+    codec = {"codec": "h264", "crf": 30, "gop": 2}
+    with pytest.raises(Enough):
+        run_episode(robot, Spy(), seed=123456, task="t", latencies=[], camera_codec=codec)
+    cams = [k for k in raw[0] if k.startswith("observation.images.")]
+    assert len(cams) == 2
+    for cam in cams:
+        trip = CodecRoundTrip(96, 96, env.fps, **codec)
+        for obs, got in zip(raw, seen, strict=False):
+            expected = torch.from_numpy(trip(obs[cam])).movedim(-1, -3).float().div(255.0)
+            assert torch.equal(got[cam][0], expected)
+            assert not torch.equal(got[cam][0], torch.from_numpy(obs[cam]).movedim(-1, -3).float().div(255.0))
+    robot.disconnect()
+    env.close()
+
+
+def test_camera_codec_needs_a_dataset_recorded_by_robo(tmp_path):
+    from robo.eval.evaluate import recorded_codec
+
+    (tmp_path / "meta").mkdir()
+    (tmp_path / "meta" / "info.json").write_text(json.dumps({"codebase_version": "v3.0"}))
+    with pytest.raises(RoboError, match=r"info.json records no robo.video_codec.*eval.camera_codec=false"):
+        recorded_codec(tmp_path)
+    (tmp_path / "meta" / "info.json").write_text(json.dumps({"robo": {"video_codec": "h264", "crf": 30, "gop": 2}}))
+    assert recorded_codec(tmp_path) == {"codec": "h264", "crf": 30, "gop": 2}
