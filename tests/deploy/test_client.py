@@ -15,6 +15,10 @@ from deploy_helpers import OBSTACLE, Running, checkpoint
 
 from robo.deploy.client import AGGREGATES, Channel, LoopOptions, PolicyClient, drive
 
+# control loops against a live server at the task's rate: they run after the parallel part of the
+# suite, on a machine that does nothing else (README, "Run the tests")
+pytestmark = pytest.mark.realtime
+
 
 def test_the_client_needs_no_torch():
     code = ("import sys, robo.deploy.client, robo.robot, robo.env; "

@@ -61,8 +61,10 @@ def test_bimodal_toy_generative_policies_keep_both_modes_bc_averages():
     bc = train_toy("bc", 200, horizon=4, n_action_steps=2)
     assert bc.abs().max() < 0.2  # regression lands between the modes
     unet = dict(down_dims=[32, 64], time_embed_dim=32, horizon=4, n_action_steps=2, n_obs_steps=1)
-    for name in ("diffusion", "flow"):
-        m = train_toy(name, 250, **unet)
+    # flow's samples sharpen later: after 250 steps the share near a mode ranged 0.79-0.99 over
+    # seeds 0-3 (and over machines), after 400 steps 0.94-0.98
+    for name, steps in (("diffusion", 250), ("flow", 400)):
+        m = train_toy(name, steps, **unet)
         positive = (m > 0).float().mean().item()
         assert 0.3 <= positive <= 0.7, (name, positive)
         assert (m.abs() > 0.7).float().mean().item() > 0.9, (name, m)  # samples sit near -1 or +1
