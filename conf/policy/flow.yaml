@@ -29,3 +29,6 @@ time_beta_alpha: 1.5    # pi0's time sampling: more weight on the noisy end
 time_beta_beta: 1.0
 time_max: 0.999
 time_scale: 1000.0
+prediction_type: velocity   # pi0's; sample: the clean chunk, as diffusion's CPU default
+clip_sample: false
+clip_sample_range: 1.0

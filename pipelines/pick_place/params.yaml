@@ -371,6 +371,9 @@ policies:
     time_beta_beta: 1.0
     time_max: 0.999
     time_scale: 1000.0
+    prediction_type: velocity
+    clip_sample: false
+    clip_sample_range: 1.0
   vla:
     name: vla
     n_obs_steps: 1

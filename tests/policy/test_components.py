@@ -193,3 +193,29 @@ def test_rtc_soft_mask_freezes_the_delay_then_decays_to_zero():
     assert w[3:6] == pytest.approx([c * (math.e ** c - 1) / (math.e - 1) for c in cs])
     assert w[6:] == [0.0, 0.0] and w[2] > w[3] > w[4] > w[5] > 0
     assert soft_mask(20, 1, 8).shape == (1, 8, 1)  # a queue longer than the chunk: cut
+
+
+@pytest.mark.parametrize("clip", [False, True])
+def test_flow_euler_steps_end_on_the_chunk_the_network_points_at(clip):
+    """velocity: a constant velocity a - eps carries the noise eps straight to a. sample: whatever
+    the path, the last step lands on the predicted clean chunk, clipped with clip_sample."""
+    from robo_testing import tiny_policy
+
+    from robo.policy import make_policy
+
+    feats = {"observation.state": {"dtype": "float32", "shape": [2]}, "action": {"dtype": "float32", "shape": [2]}}
+    stats = {k: {"mean": [0.0, 0.0], "std": [1.0, 1.0], "min": [-1.0, -1.0], "max": [1.0, 1.0]} for k in feats}
+    g = torch.Generator().manual_seed(0)
+    eps, a = torch.randn(3, 16, 2, generator=g), 1.5 * torch.randn(3, 16, 2, generator=g)
+    velocity = make_policy(tiny_policy("flow", cameras=[]), feats, stats)
+    x = eps
+    for k in range(velocity.config.num_inference_steps):
+        x = velocity.integrate_step(k, x, a - eps)
+    assert torch.allclose(x, a, atol=1e-5)
+    sample = make_policy(tiny_policy("flow", cameras=[], prediction_type="sample", clip_sample=clip), feats, stats)
+    x = eps
+    for k in range(sample.config.num_inference_steps):
+        x = sample.integrate_step(k, x, a + 0.1 * k)  # the prediction moves: only the last one counts
+        assert torch.allclose(sample.estimate(k, x, a), a.clamp(-1, 1) if clip else a)
+    last = a + 0.1 * (sample.config.num_inference_steps - 1)
+    assert torch.allclose(x, last.clamp(-1, 1) if clip else last, atol=1e-5)
