@@ -17,6 +17,7 @@ train:
 eval:
   episodes: 30            # even episodes: the dataset's phrasings, odd: held-out ones
   ablation_episodes: 10   # x blank, swap
+  camera_codec: true      # frames as training decoded them: +9 and +11.5 points for act here (README)
 pipeline:
   policies: [vla, flow_task_id, flow]
 # Half-width camera encoders, as the pick_place CPU preset.

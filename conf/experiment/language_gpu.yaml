@@ -15,6 +15,7 @@ record:
 eval:
   episodes: 100
   ablation_episodes: 50
+  camera_codec: true      # frames as training decoded them: +9 and +11.5 points for act here (README)
   workers: 8
 pipeline:
   policies: [vla, flow_task_id, flow]

@@ -14,6 +14,7 @@ train:
   batch_size: 32
 eval:
   episodes: 30
+  camera_codec: true      # frames as training decoded them: +9 and +11.5 points for act here (README)
 pipeline:
   policies: [bc, act, diffusion, flow]   # one task, one instruction: vla is compared on obstacle
   deployed: [act, diffusion]             # the best one here, and the one with real-time chunking

@@ -14,4 +14,5 @@ record:
   episodes: 200
 eval:
   episodes: 50
+  camera_codec: true      # frames as training decoded them: +9 and +11.5 points for act here (README)
   workers: 8

@@ -192,7 +192,7 @@ eval:
   - blank
   - swap
   ablation_episodes: 10
-  camera_codec: false
+  camera_codec: true
   overlay_demos: 40
   device: cpu
 report:
