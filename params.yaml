@@ -78,6 +78,7 @@ policy:
     maxpool: true
     keypoints: 32
     feature_dim: 64
+    resize: null
     crop: null
     pretrained: null
   lr: 0.001
@@ -168,7 +169,12 @@ train:
   devices: auto
   strategy: auto
   num_nodes: 1
-  num_workers: 0
+  loader:
+    mode: auto
+    cache_gb: null
+    workers: null
+    segment_frames: 32
+    shuffle_segments: 32
   threads: null
   resume: false
   stop_after: null
@@ -239,6 +245,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -273,6 +280,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005
@@ -313,6 +321,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -357,6 +366,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -401,6 +411,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005

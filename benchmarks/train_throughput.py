@@ -33,24 +33,28 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--num-workers", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=None, help="train.loader.workers (decoding threads)")
+    ap.add_argument("--loader", choices=["auto", "cache", "stream"], default="auto", help="train.loader.mode")
     ap.add_argument("--policies", nargs="+", default=None, help="default: the preset's pipeline.policies")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cfg = validate(compose([f"+experiment={args.experiment}"] if args.experiment else []))
     cams = tuple(cfg.env.cameras)
     options = dataclasses.replace(typed(cfg.train), steps=args.steps, warmup_steps=1, log_every=max(1, args.steps // 4),
-                                  save_every=10**9, num_workers=args.num_workers, threads=args.threads)
+                                  save_every=10**9, threads=args.threads)
+    options = dataclasses.replace(options, loader=dataclasses.replace(options.loader, workers=args.workers,
+                                                                      mode=args.loader))
     with tempfile.TemporaryDirectory() as tmp:
         root = make_dataset(Path(tmp) / "ds", episodes=10, frames=120, cameras=cams, size=cfg.env.image_size, dim=6,
                             action_dim=6, codec="h264", motion="bimodal")
         fps, features, stats = read_meta(root)
         print(f"experiment={args.experiment or 'default'} cameras={list(cams) or 'none'} batch={options.batch_size} "
-              f"steps={args.steps} runs={args.runs} threads={args.threads} workers={args.num_workers}")
+              f"steps={args.steps} runs={args.runs} threads={args.threads} loader={args.loader} workers={args.workers}")
         print(f"{'policy':<10} {'params':>8} {'samples/s':>10} {'step ms':>8} {'data wait':>10}")
         for name in args.policies or list(cfg.pipeline.policies):
             policy = typed(cfg.policies[name])
-            data = windowed_dataset(root, policy.delta_timestamps(fps, features))
+            data = windowed_dataset(root, policy.delta_timestamps(fps, features), image_size=policy.image_size(),
+                                    loader=options.loader)
             runs = [fit(policy, options, data, features=features, stats=stats, fps=fps, out_dir=Path(tmp) / name,
                         show_progress=False) for _ in range(args.runs)]
             sps = statistics.median(r["samples_per_s"] for r in runs)

@@ -11,6 +11,7 @@ vision:                 # ACT attends to the feature map: keypoints and feature_
   maxpool: true
   keypoints: 32
   feature_dim: 64
+  resize: null          # [h, w]: frames scaled to this size before the crop (null: as recorded)
   crop: null
   pretrained: null
 lr: 5.0e-4              # short CPU runs; act_gpu: 1e-5 (the paper's)

@@ -11,6 +11,7 @@ vision:
   maxpool: true
   keypoints: 32
   feature_dim: 64
+  resize: null          # [h, w]: frames scaled to this size before the crop (null: as recorded)
   crop: null
   pretrained: null
 lr: 1.0e-3              # short CPU runs; flow_gpu: 1e-4

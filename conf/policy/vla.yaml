@@ -11,6 +11,7 @@ vision:                 # feature-map cells become tokens: keypoints and feature
   maxpool: true
   keypoints: 32
   feature_dim: 64
+  resize: null          # [h, w]: frames scaled to this size before the crop (null: as recorded)
   crop: null
   pretrained: null
 lr: 5.0e-4

@@ -14,7 +14,12 @@ accelerator: auto
 devices: auto
 strategy: auto
 num_nodes: 1
-num_workers: 0
+loader:
+  mode: auto            # the frame cache when it fits cache_gb, else streaming
+  cache_gb: null        # null: half the free disk under $ROBO_CACHE_DIR, at most $ROBO_CACHE_MAX_GB
+  workers: null         # decoding threads; null: one per core
+  segment_frames: 32
+  shuffle_segments: 32
 threads: null           # every core: DVC runs one stage at a time (ACT 1.45x faster on 2 cores than 1 thread)
 resume: false
 stop_after: null

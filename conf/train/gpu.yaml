@@ -8,6 +8,7 @@ warmup_steps: 500
 precision: bf16-mixed   # mixed precision on recent GPUs
 deterministic: false    # fast (non-deterministic) CUDA kernels
 accelerator: gpu
-num_workers: 8          # video decoding happens in the workers
+loader:
+  workers: 8            # decoding threads for the cache or the stream
 save_every: 5000
 log_every: 100

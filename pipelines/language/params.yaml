@@ -84,6 +84,7 @@ policy:
     maxpool: true
     keypoints: 32
     feature_dim: 64
+    resize: null
     crop: null
     pretrained: null
   lr: 0.001
@@ -171,7 +172,12 @@ train:
   devices: auto
   strategy: auto
   num_nodes: 1
-  num_workers: 0
+  loader:
+    mode: auto
+    cache_gb: null
+    workers: null
+    segment_frames: 32
+    shuffle_segments: 32
   threads: null
   resume: false
   stop_after: null
@@ -242,6 +248,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -276,6 +283,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005
@@ -316,6 +324,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -360,6 +369,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -404,6 +414,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005
@@ -451,6 +462,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001

@@ -72,6 +72,7 @@ policy:
     maxpool: true
     keypoints: 32
     feature_dim: 64
+    resize: null
     crop: null
     pretrained: null
   lr: 0.001
@@ -161,7 +162,12 @@ train:
   devices: auto
   strategy: auto
   num_nodes: 1
-  num_workers: 0
+  loader:
+    mode: auto
+    cache_gb: null
+    workers: null
+    segment_frames: 32
+    shuffle_segments: 32
   threads: null
   resume: false
   stop_after: null
@@ -232,6 +238,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -266,6 +273,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005
@@ -306,6 +314,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -350,6 +359,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.001
@@ -394,6 +404,7 @@ policies:
       maxpool: true
       keypoints: 32
       feature_dim: 64
+      resize: null
       crop: null
       pretrained: null
     lr: 0.0005

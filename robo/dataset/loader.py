@@ -78,10 +78,13 @@ class FrameCache:
 
     @staticmethod
     def build(meta: DatasetMeta, key: str, timestamps: np.ndarray, cache_dir: Path | None,
-              in_memory: bool) -> np.ndarray:
+              in_memory: bool, size: tuple[int, int] | None = None) -> np.ndarray:
+        """Decode camera `key` into the cache; `size` (height, width): scaled while decoding
+        (robo.dataset.video.to_rgb), so the cache costs what the policy's input costs."""
         from robo.dataset.video import iter_frames
 
         h, w, c = meta.features[key]["shape"]
+        h, w = (int(size[0]), int(size[1])) if size else (h, w)
         total = meta.total_frames
         files: dict[Path, list[int]] = {}
         for ep in range(meta.total_episodes):
@@ -91,6 +94,7 @@ class FrameCache:
             sig = [[str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns] for p in files if p.exists()]
             sig.append([[e["dataset_from_index"], e[f"videos/{key}/from_timestamp"]] for e in meta.episodes])
             sig.append(hashlib.sha256(np.ascontiguousarray(timestamps).tobytes()).hexdigest())
+            sig.append([h, w])
             digest = hashlib.sha256(json.dumps(sig).encode()).hexdigest()[:24]
             target = Path(cache_dir or default_cache_dir()) / f"{digest}-{key}.npy"
             arr = _load_checked(target, (total, c, h, w))
@@ -113,7 +117,7 @@ class FrameCache:
                 want = np.round((e[f"videos/{key}/from_timestamp"] + timestamps[lo:hi]) * meta.fps).astype(np.int64)
                 rows.update(zip(want.tolist(), range(lo, hi), strict=True))
             filled = 0
-            for t, img in iter_frames(path):
+            for t, img in iter_frames(path, (h, w)):
                 row = rows.get(int(round(t * meta.fps)))
                 if row is not None:
                     out[row] = img.transpose(2, 0, 1)
@@ -180,23 +184,37 @@ class Field(NamedTuple):
     table: tuple[np.ndarray, np.ndarray] | None = None
 
 
+def _slot(locate: Callable[[np.ndarray], np.ndarray], rows) -> np.ndarray:
+    """Rows -> their places in a decoded buffer; every row must be there."""
+    q = locate(np.asarray(rows))
+    if (np.asarray(q) < 0).any():
+        raise RuntimeError("a streamed batch needs frames its buffer does not hold")  # a bug, not bad input
+    return q
+
+
 INDEX_KEYS = ("index", "episode_index", "frame_index", "task_index")
 TABLE_BYTES = 64 * 2**20  # precompute a window table while it takes at most this much
 
 
 class WindowedDataset(torch.utils.data.Dataset):
     """Items: windowed keys -> (T, ...) float32 tensors (images (T, C, H, W) in [0, 1]),
-    `<key>_is_pad` bool (T,), other features at the current frame, "task" str, and the indices."""
+    `<key>_is_pad` bool (T,), other features at the current frame, "task" str, and the indices.
+
+    `image_size` (height, width): camera frames are scaled to it while decoding. `cache=False`
+    builds no frame cache: the images then come from a decoded buffer passed to `gather`
+    (robo.dataset.stream, for datasets whose cache would not fit)."""
 
     def __init__(self, root, delta_timestamps: dict[str, list[float]] | None = None,
                  image_transform: Callable | None = None, tolerance_s: float = 1e-4,
                  cache_dir: str | Path | None = None, in_memory: bool | None = None,
-                 video_keys: list[str] | None = None, episodes: list[int] | None = None):
+                 video_keys: list[str] | None = None, episodes: list[int] | None = None,
+                 image_size: tuple[int, int] | None = None, cache: bool = True, workers: int = 1):
         self.meta = DatasetMeta(root)
         if self.meta.total_episodes == 0:
             raise RoboError(f"{self.meta.root}: the dataset has no episodes")
         # Optional subset of episodes (e.g. a validation split): items map to their frames.
         self._items: np.ndarray | None = None
+        self.episodes = list(range(self.meta.total_episodes)) if episodes is None else [int(e) for e in episodes]
         if episodes is not None:
             bad = [e for e in episodes if not 0 <= int(e) < self.meta.total_episodes]
             if bad:
@@ -223,12 +241,11 @@ class WindowedDataset(torch.utils.data.Dataset):
             if key not in self.video_keys and key not in self.columns:
                 raise RoboError(f"delta_timestamps: {key!r} is neither a data column nor among "
                                 f"video_keys {self.video_keys}")
+        self.image_size = (int(image_size[0]), int(image_size[1])) if image_size else None
         if in_memory is None:  # auto: small caches in RAM, large ones memory-mapped from disk
-            need = sum(self.meta.total_frames * int(np.prod(self.meta.features[k]["shape"])) for k in self.video_keys)
-            in_memory = need <= RAM_CACHE_BYTES
-        self.in_memory = in_memory
-        self.frames = {k: FrameCache.build(self.meta, k, self.columns["timestamp"], cache_dir and Path(cache_dir),
-                                           in_memory) for k in self.video_keys}
+            in_memory = self.frame_cache_bytes() <= RAM_CACHE_BYTES
+        self.in_memory, self.cached = in_memory, cache
+        self.frames = self._build_caches(cache_dir and Path(cache_dir), workers) if cache else {}
         float_keys = [k for k in layout.numeric_keys(self.meta.features) if k not in layout.DEFAULT_FEATURES]
         # float32 copies once, so a sample only gathers (no per-sample dtype conversion).
         f32 = {k: np.ascontiguousarray(self.columns[k], np.float32) for k in float_keys}
@@ -239,17 +256,39 @@ class WindowedDataset(torch.utils.data.Dataset):
         tables: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._fields: list[Field] = []
         for key, offs in self.delta.items():
-            kind, data = ((Kind.IMAGE, self.frames[key]) if key in self.frames else
+            kind, data = ((Kind.IMAGE, self.frames.get(key)) if key in self.video_keys else
                           (Kind.FLOAT, f32[key]) if key in f32 else (Kind.RAW, self.columns[key]))
             sig = tuple(offs.tolist())  # keys with the same offsets share a table
             if sig not in tables and n * len(offs) * 9 <= TABLE_BYTES:
                 tables[sig] = self._clamp(np.arange(n), offs)
             self._fields.append(Field(key, kind, data, offs, key + PAD_SUFFIX, tables.get(sig)))
         self._fields += [Field(k, Kind.FLOAT, f32[k]) for k in float_keys if k not in self.delta]
-        self._fields += [Field(k, Kind.IMAGE, self.frames[k]) for k in self.video_keys if k not in self.delta]
+        self._fields += [Field(k, Kind.IMAGE, self.frames.get(k)) for k in self.video_keys if k not in self.delta]
 
     def __len__(self) -> int:
         return self._len
+
+    def _build_caches(self, cache_dir: Path | None, workers: int) -> dict[str, np.ndarray]:
+        """Each camera's frame cache; cameras decode in parallel threads (PyAV releases the GIL)."""
+        def build(key: str) -> np.ndarray:
+            return FrameCache.build(self.meta, key, self.columns["timestamp"], cache_dir, self.in_memory,
+                                    self.image_size)
+
+        if workers <= 1 or len(self.video_keys) <= 1:
+            return {k: build(k) for k in self.video_keys}
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(min(workers, len(self.video_keys))) as pool:
+            return dict(zip(self.video_keys, pool.map(build, self.video_keys), strict=True))
+
+    def frame_shape(self, key: str) -> tuple[int, int, int]:
+        """(C, H, W) of camera `key`'s frames as this dataset yields them."""
+        h, w, c = self.meta.features[key]["shape"]
+        return (int(c), *(self.image_size or (int(h), int(w))))
+
+    def frame_cache_bytes(self) -> int:
+        """What the frame cache of this dataset's cameras takes (built or not)."""
+        return sum(self.meta.total_frames * int(np.prod(self.frame_shape(k))) for k in self.video_keys)
 
     @property
     def cache_bytes(self) -> int:
@@ -262,15 +301,23 @@ class WindowedDataset(torch.utils.data.Dataset):
         start, end = self._start[rows][..., None], self._end[rows][..., None]
         return np.minimum(np.maximum(q, start), end - 1), (q < start) | (q >= end)
 
-    def _gather(self, rows: int | np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    def _gather(self, rows: int | np.ndarray, images: dict[str, tuple[np.ndarray, Callable]] | None = None,
+                ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
         """The samples at global `rows`: (arrays by output key, the INDEX_KEYS (..., 4) int64,
         the timestamps). An array of rows gives a leading batch axis, an int one sample
-        without it. The arrays by key are never views of the dataset's own arrays."""
+        without it. The arrays by key are never views of the dataset's own arrays.
+        `images`: camera -> (decoded frames, rows -> their places in them), instead of the cache."""
         one = type(rows) is int  # basic indexing: the cheapest for one sample, but it gives views
         out: dict[str, np.ndarray] = {}
         for key, kind, data, offsets, pad_key, table in self._fields:
+            slots = None
+            if kind is Kind.IMAGE and data is None:
+                if images is None or key not in images:
+                    raise RoboError(f"{self.meta.root}: opened without a frame cache (streaming); its images "
+                                    "come through robo.dataset.stream.StreamingBatches")
+                data, slots = images[key]
             if offsets is None:
-                x = data[rows]
+                x = data[rows] if slots is None else data.take(_slot(slots, rows), 0)
                 if one and kind is not Kind.IMAGE:
                     x = x.copy()
             else:
@@ -282,7 +329,7 @@ class WindowedDataset(torch.utils.data.Dataset):
                         pad = pad.copy()
                 out[pad_key] = pad
                 # take: several times cheaper than fancy indexing on small windows
-                x = data.take(q, 0)
+                x = data.take(q if slots is None else _slot(slots, q), 0)
             if kind is Kind.IMAGE:
                 # numpy, not torch: torch's multi-threaded conversion of small tensors is slow
                 # on a busy machine.
@@ -302,7 +349,11 @@ class WindowedDataset(torch.utils.data.Dataset):
         """A whole batch in a few vectorised gathers: the same tensors as collating the items
         (windowed keys (B, T, ...), pads (B, T), ints (B,) int64, timestamp (B,) float32,
         "task" a list of str). Much faster than per-item access plus torch's collate."""
-        arrays, ids, ts = self._gather(self._rows(indices))
+        return self.batch_at(self._rows(indices))
+
+    def batch_at(self, rows: np.ndarray, images: dict[str, tuple[np.ndarray, Callable]] | None = None) -> dict:
+        """`batch` of global frame rows; `images` as in `_gather` (a streamed buffer)."""
+        arrays, ids, ts = self._gather(np.asarray(rows, np.int64), images)
         out = {k: torch.from_numpy(v) for k, v in arrays.items()}
         if self.image_transform is not None:
             for key in self.video_keys:

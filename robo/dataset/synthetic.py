@@ -18,21 +18,27 @@ from robo.dataset.features import ACTION, STATE, image_key, video_feature
 MOTIONS = ("random", "bimodal")
 
 
-def features(cameras: tuple[str, ...] = ("top", "wrist"), size: int = 32, dim: int = 6,
+def _hw(size: int | tuple[int, int]) -> tuple[int, int]:
+    return (size, size) if isinstance(size, int) else (int(size[0]), int(size[1]))
+
+
+def features(cameras: tuple[str, ...] = ("top", "wrist"), size: int | tuple[int, int] = 32, dim: int = 6,
              action_dim: int | None = None) -> dict:
+    """`size`: square side or (height, width) of the cameras."""
     action_dim = action_dim or dim
     out = {
         STATE: {"dtype": "float32", "shape": [dim], "names": [f"joint_{i}" for i in range(dim)]},
         ACTION: {"dtype": "float32", "shape": [action_dim], "names": [f"joint_{i}" for i in range(action_dim)]},
     }
     for cam in cameras:
-        out[image_key(cam)] = video_feature(size, size)
+        out[image_key(cam)] = video_feature(*_hw(size))
     return out
 
 
-def image(ep: int, i: int, cam: int, size: int) -> np.ndarray:
+def image(ep: int, i: int, cam: int, size: int | tuple[int, int]) -> np.ndarray:
     """A smooth image that changes every frame (codec-friendly, so decoding stays close)."""
-    yy, xx = np.mgrid[0:size, 0:size]
+    h, w = _hw(size)
+    yy, xx = np.mgrid[0:h, 0:w]
     r = (xx * 4 + i * 3 + ep * 20) % 256
     g = (yy * 4 + cam * 60) % 256
     b = np.full_like(xx, (i * 5 + ep * 7 + cam * 30) % 256)
@@ -47,9 +53,10 @@ def frame(ep: int, i: int, rng: np.random.Generator, cameras, size: int, dim: in
     return out
 
 
-def blob(point: np.ndarray, size: int) -> np.ndarray:
+def blob(point: np.ndarray, size: int | tuple[int, int]) -> np.ndarray:
     """uint8 HxWx3: a bright blob where the point is, so the image carries what the state does."""
-    ys, xs = np.mgrid[0:size, 0:size] / (size - 1)
+    h, w = _hw(size)
+    ys, xs = np.mgrid[0:h, 0:w] / np.array([max(h - 1, 1), max(w - 1, 1)])[:, None, None]
     b = np.exp(-((xs - point[0]) ** 2 + (ys - 0.5 - point[1]) ** 2) / 0.01)
     rgb = np.stack([b, 1 - b, np.full_like(b, 0.5)], -1)
     return (rgb * 255).round().astype(np.uint8)
@@ -71,7 +78,7 @@ def bimodal_episode(ep: int, length: int, rng: np.random.Generator, dim: int, ac
 
 
 def make_dataset(root, episodes: int = 3, frames: int | list[int] = 20, cameras: tuple[str, ...] = ("top", "wrist"),
-                 size: int = 32, dim: int = 6, action_dim: int | None = None, fps: int = 30,
+                 size: int | tuple[int, int] = 32, dim: int = 6, action_dim: int | None = None, fps: int = 30,
                  codec: str = "libsvtav1", seed: int = 0, tasks: tuple[str, ...] = ("reach the goal",),
                  motion: str = "random", **writer_kwargs) -> Path:
     """Write a dataset; episode e uses tasks[e % len(tasks)] and metadata {"seed", "side"}.

@@ -147,13 +147,58 @@ def probe(path: Path) -> dict:
         raise RoboError(f"{path}: cannot decode the video ({e})") from None
 
 
-def iter_frames(path: Path):
-    """(time in seconds, uint8 HxWx3 RGB) for every frame, decoded in order."""
+def to_rgb(frame: av.VideoFrame, size: tuple[int, int] | None = None) -> np.ndarray:
+    """uint8 HxWx3 RGB of a decoded frame; with `size` (height, width) scaled in the same swscale
+    call as the colour conversion (bilinear, area-weighted when shrinking), so a 480x640 frame
+    never exists as a full-size RGB array."""
+    if size is None or (frame.height, frame.width) == tuple(size):
+        return frame.to_ndarray(format="rgb24")
+    return frame.reformat(width=int(size[1]), height=int(size[0]), format="rgb24",
+                          interpolation="BILINEAR").to_ndarray()
+
+
+def iter_frames(path: Path, size: tuple[int, int] | None = None):
+    """(time in seconds, uint8 HxWx3 RGB, at `size` if given) for every frame, decoded in order."""
     with av.open(str(path)) as c:
         s = c.streams.video[0]
         s.thread_type = "AUTO"
         for f in c.decode(s):
-            yield float(f.time), f.to_ndarray(format="rgb24")
+            yield float(f.time), to_rgb(f, size)
+
+
+def keyframe_positions(path: Path, fps: int) -> np.ndarray:
+    """Frame positions (time x fps, rounded) of a file's key frames, from its packets (no decoding)."""
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        tb = float(s.time_base)
+        keys = [round(p.pts * tb * fps) for p in c.demux(s) if p.pts is not None and p.is_keyframe]
+    return np.unique(np.asarray(keys, np.int64))
+
+
+class RangeDecoder:
+    """Runs of consecutive frames of one file: seek to the key frame at or before the first,
+    decode forward. One decoding thread: parallelism comes from several RangeDecoders in
+    threads (PyAV releases the GIL while decoding)."""
+
+    def __init__(self, path: Path, fps: int, size: tuple[int, int] | None = None):
+        self.path, self.fps, self.size = Path(path), fps, size
+        self.container = av.open(str(self.path))
+        self.stream = self.container.streams.video[0]
+        self.stream.thread_type, self.stream.thread_count = "SLICE", 1
+
+    def frames(self, first: int, last: int):
+        """(frame position, image) for positions first..last (inclusive) of the file."""
+        tb = self.stream.time_base
+        self.container.seek(max(int(first / self.fps / tb), 0), stream=self.stream, backward=True, any_frame=False)
+        for f in self.container.decode(self.stream):
+            pos = round(float(f.time) * self.fps)
+            if pos > last:
+                break
+            if pos >= first:
+                yield pos, to_rgb(f, self.size)
+
+    def close(self) -> None:
+        self.container.close()
 
 
 def decode_all(path: Path, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -55,6 +55,15 @@ def observation_to_batch(obs: Mapping[str, Any], device: torch.device | str = "c
     return out
 
 
+def resize_images(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """(..., C, H, W) float images scaled to `size` (bilinear, antialiased): the reference for the
+    training loader's scaling while decoding (tests/dataset/test_stream.py states the tolerance)."""
+    lead = x.shape[:-3]
+    y = torch.nn.functional.interpolate(x.reshape(-1, *x.shape[-3:]), size=size, mode="bilinear",
+                                        antialias=True, align_corners=False)
+    return y.reshape(*lead, *y.shape[-3:])
+
+
 class Policy(nn.Module):
     """Base class: features, normalisation, observation windows, the action queue."""
 
@@ -84,6 +93,7 @@ class Policy(nn.Module):
             if len(shapes) > 1:
                 raise RoboError(f"cameras {self.image_keys} differ in shape {sorted(shapes)}: use one size")
             h, w, c = shapes.pop()  # LeRobot stores (height, width, channels)
+            h, w = config.image_size() or (h, w)
             self.image_encoder = ImageEncoder(config.vision, (c, h, w))
             if load_pretrained and config.vision.pretrained:
                 self.image_encoder.load_pretrained(config.vision.pretrained)
@@ -131,6 +141,9 @@ class Policy(nn.Module):
                 x = x.float() / 255.0
             if x.shape[-1] == 3 and x.shape[-3] != 3:  # HWC from an env
                 x = x.movedim(-1, -3)
+            size = self.config.image_size()
+            if size and tuple(x.shape[-2:]) != size:  # a camera at its own resolution (inference)
+                x = resize_images(x.float(), size)
         x = x.float()
         if x.ndim == self._frame_ndim(key) + 1:  # one frame
             x = x.unsqueeze(1)

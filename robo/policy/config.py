@@ -30,6 +30,8 @@ class VisionConfig(Schema):
     maxpool: bool = param("stem max-pool (stride 4 before stage 1): 96x96 images -> 6x6 maps, 5x cheaper")
     keypoints: int = param("spatial-softmax keypoints per camera", min=1)
     feature_dim: int = param("features per camera after the keypoint head", min=1)
+    resize: Optional[list[int]] = param("[h, w]: camera frames scaled to this size (while decoding in training, "
+                                        "in torch at inference), before the crop; null: as recorded")
     crop: Optional[list[int]] = param("[h, w]: random crop in training, centre crop at inference; null: none")
     pretrained: Optional[str] = param("local .safetensors file with encoder weights; null: random init")
 
@@ -38,6 +40,8 @@ class VisionConfig(Schema):
             raise Invalid("channels", "list at least one stage width")
         if self.crop is not None and (len(self.crop) != 2 or min(self.crop) < 1):
             raise Invalid("crop", "must be [height, width] or null")
+        if self.resize is not None and (len(self.resize) != 2 or min(self.resize) < 1):
+            raise Invalid("resize", "must be [height, width] or null")
 
 
 @dataclass
@@ -86,6 +90,10 @@ class PolicyConfig(Schema):
 
     def action_delta_indices(self) -> list[int]:
         return list(range(self.horizon))
+
+    def image_size(self) -> tuple[int, int] | None:
+        """(height, width) the policy reads camera frames at, when it scales them (vision.resize)."""
+        return tuple(int(v) for v in self.vision.resize) if self.vision.resize else None
 
     def delta_timestamps(self, fps: float, feature_keys) -> dict[str, list[float]]:
         """The loader's delta_timestamps: the observation window and the action horizon in seconds."""

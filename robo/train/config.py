@@ -9,6 +9,21 @@ from robo.config.schema import Invalid, Schema, param
 
 
 @dataclass
+class LoaderConfig(Schema):
+    """How training reads the dataset: a decoded-frame cache, or streaming when it would not fit."""
+
+    mode: str = param("auto: the frame cache when it fits cache_gb, else streaming; cache | stream",
+                      choices=("auto", "cache", "stream"))
+    cache_gb: Optional[float] = param("frame-cache budget in GiB; null: half the free disk under the cache "
+                                      "folder ($ROBO_CACHE_DIR), at most $ROBO_CACHE_MAX_GB (20)", min=0.0)
+    workers: Optional[int] = param("decoding threads (cache building, streaming; DataLoader processes for other "
+                                   "datasets); null: one per core", min=0)
+    segment_frames: int = param("streaming: frames per decoded segment (cut at key frames)", min=1)
+    shuffle_segments: int = param("streaming: segments per shuffle chunk (more: better shuffling, more memory)",
+                                  min=1)
+
+
+@dataclass
 class TrainConfig(Schema):
     steps: int = param("optimiser steps in total (a resumed run ends at the same step)", min=1)
     batch_size: int = param("samples per step and device", min=1)
@@ -25,7 +40,7 @@ class TrainConfig(Schema):
     devices: str = param("Lightning devices: auto | N | \"0,1\"")
     strategy: str = param("Lightning strategy: auto | ddp (several GPUs or nodes; the same config scales out)")
     num_nodes: int = param("nodes for DDP", min=1)
-    num_workers: int = param("data-loader worker processes (0: load in the training process)", min=0)
+    loader: LoaderConfig = param("the training data loader")
     threads: Optional[int] = param("torch CPU threads; null: every core (right when one stage runs at a "
                                    "time); 1 for jobs run side by side, which oversubscribe otherwise")
     resume: bool = param("continue from the checkpoint at paths.checkpoint")

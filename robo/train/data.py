@@ -39,12 +39,71 @@ def read_meta(root: str | Path) -> tuple[float, dict[str, Any], dict[str, dict[s
     return float(info["fps"]), dict(info["features"]), stats
 
 
-def windowed_dataset(root: str | Path, delta_timestamps: dict[str, list[float]]):
-    """The WindowedDataset of a LeRobot folder, decoding only the cameras the windows use."""
+def cache_budget_bytes(cache_gb: float | None, cache_dir: Path | None = None) -> int:
+    """train.loader.cache_gb in bytes; null: half the free disk under the cache folder, at most
+    $ROBO_CACHE_MAX_GB (the cache folder's own limit)."""
+    import os
+    import shutil
+
+    from robo.dataset.loader import default_cache_dir
+
+    if cache_gb is not None:
+        return int(cache_gb * 2**30)
+    folder = Path(cache_dir or default_cache_dir())
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    free = shutil.disk_usage(folder).free
+    return int(min(free / 2, float(os.environ.get("ROBO_CACHE_MAX_GB", "20")) * 2**30))
+
+
+def windowed_dataset(root: str | Path, delta_timestamps: dict[str, list[float]], *,
+                     image_size: tuple[int, int] | None = None, loader=None, cache_dir: Path | None = None):
+    """The WindowedDataset of a LeRobot folder, decoding only the cameras the windows use, at the
+    policy's `image_size`; `loader` (train.loader) chooses the frame cache or streaming."""
+    from robo.console import warn
     from robo.dataset.loader import WindowedDataset
 
     cams = [k for k in delta_timestamps if is_image(k)]
-    return WindowedDataset(root, delta_timestamps=delta_timestamps, video_keys=cams)
+    mode = loader.mode if loader is not None else "cache"
+    workers = resolve_workers(loader.workers if loader is not None else None)
+    if mode != "stream" and cams:
+        probe = WindowedDataset(root, delta_timestamps=delta_timestamps, video_keys=cams, image_size=image_size,
+                                cache=False)
+        need, budget = probe.frame_cache_bytes(), cache_budget_bytes(loader.cache_gb if loader else None, cache_dir)
+        if need > budget:
+            if mode == "cache":
+                raise RoboError(f"{root}: the frame cache needs {need / 2**30:.1f} GiB, over train.loader.cache_gb "
+                                f"({budget / 2**30:.1f} GiB): raise it, or set train.loader.mode=stream")
+            warn(f"frame cache would take {need / 2**30:.1f} GiB, over the budget of {budget / 2**30:.1f} GiB "
+                 "(train.loader.cache_gb): streaming instead")
+            mode = "stream"
+    return WindowedDataset(root, delta_timestamps=delta_timestamps, video_keys=cams, image_size=image_size,
+                           cache=mode != "stream", cache_dir=cache_dir, workers=workers)
+
+
+def resolve_workers(workers: int | None) -> int:
+    """train.loader.workers; null: one per core this process may use."""
+    import os
+
+    if workers is not None:
+        return int(workers)
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def train_batches(dataset: Dataset, loader, *, batch_size: int, seed: int, start_step: int, end_step: int,
+                  rank: int = 0, world: int = 1):
+    """The batches of steps [start_step, end_step) on this rank: streamed (a WindowedDataset
+    without a frame cache) or gathered from the cache by a ResumableSampler's order."""
+    workers = resolve_workers(loader.workers)
+    if getattr(dataset, "cached", True):
+        sampler = ResumableSampler(len(dataset), batch_size, seed, start_step, end_step, rank, world)
+        # a WindowedDataset gathers in the prefetch thread: worker processes only pay for others
+        return batch_loader(dataset, sampler, 0 if hasattr(dataset, "batch") else workers)
+    from robo.dataset.stream import StreamingBatches
+
+    return StreamingBatches(dataset, batch_size, seed, start_step, end_step, rank=rank, world=world,
+                            workers=workers, segment_frames=loader.segment_frames,
+                            shuffle_segments=loader.shuffle_segments)
 
 
 class ResumableSampler(Sampler[list[int]]):

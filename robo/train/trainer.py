@@ -5,7 +5,8 @@
 step per batch. Everything a resumed run needs is the TrainState: step, weights, AdamW moments,
 EMA shadow and RNG state, saved in the checkpoint and restored in one place before the first
 resumed step. The learning rate is a pure function of the step (`lr_factor`) and the data order
-a pure function of (seed, step) (`ResumableSampler`), so neither needs saving.
+a pure function of (seed, step) (`ResumableSampler` over the frame cache, or the chunked
+shuffle of `robo.dataset.stream` when streaming), so neither needs saving.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from robo.errors import RoboError
 from robo.policy.config import PolicyConfig, policy_config
 from robo.train import checkpoint as ckpt
 from robo.train.config import TrainConfig
-from robo.train.data import ResumableSampler, batch_loader, prefetch, read_meta, windowed_dataset
+from robo.train.data import prefetch, read_meta, train_batches, windowed_dataset
 from robo.train.ema import EMA
 
 
@@ -194,10 +195,12 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
         raise RoboError(f"train.stop_after={options.stop_after} is not after the resumed step {state.step}")
 
     module, optimizer = fabric.setup(model, optimizer)
-    sampler = ResumableSampler(len(dataset), options.batch_size, options.seed, state.step, end, rank, world)
+    batches = train_batches(dataset, options.loader, batch_size=options.batch_size, seed=options.seed,
+                            start_step=state.step, end_step=end, rank=rank, world=world)
     meter = Meter(options, options.batch_size * world, state.curve, end)
     tracking.log_params({"policy_parameters": sum(p.numel() for p in model.parameters()),
-                         "dataset_frames": len(dataset)})
+                         "dataset_frames": len(dataset),
+                         "loader_mode": "cache" if getattr(dataset, "cached", True) else "stream"})
 
     saved = [options.resume]  # a new run's first save replaces a foreign checkpoint, never archives it
 
@@ -214,7 +217,7 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     bar = _progress(show_progress and fabric.is_global_zero, state.step, end, meter)
     with bar:
         module.train()
-        for batch in prefetch(batch_loader(dataset, sampler, options.num_workers), meter.waited):
+        for batch in prefetch(batches, meter.waited):
             step_lr = lr * lr_factor(state.step, options.warmup_steps, options.steps, options.min_lr_ratio)
             for group in optimizer.param_groups:
                 group["lr"] = step_lr
@@ -281,7 +284,8 @@ def train(policy: PolicyConfig, options: TrainConfig, *, dataset: str | Path, ch
           show_progress: bool = True) -> dict[str, Any]:
     """`robo train`: the dataset folder `dataset` -> the checkpoint folder `checkpoint`."""
     fps, features, stats = read_meta(dataset)
-    data = windowed_dataset(dataset, policy.delta_timestamps(fps, features))
+    data = windowed_dataset(dataset, policy.delta_timestamps(fps, features), image_size=policy.image_size(),
+                            loader=options.loader)
     return fit(policy, options, data, features=features, stats=stats, fps=fps, out_dir=checkpoint,
                dataset_info=ckpt.dataset_fingerprint(dataset), metrics_file=metrics_file, curve_file=curve_file,
                show_progress=show_progress)

@@ -66,3 +66,24 @@ def test_resume_without_checkpoint_is_a_user_error(recorded, tmp_path):
     with pytest.raises(RoboError, match="nothing to resume"):
         fit(cfg, preset("train", steps=4, resume=True), windowed_dataset(recorded, cfg.delta_timestamps(fps, features)),
             features=features, stats=stats, fps=fps, out_dir=tmp_path / "none", show_progress=False)
+
+
+def test_a_streamed_run_resumes_to_the_same_weights(recorded, tmp_path):
+    # streaming (no frame cache): the chunked shuffle is a function of (seed, step) too
+    fps, features, stats = read_meta(recorded)
+    cfg = tiny_policy("diffusion", vision={"crop": [28, 28]})
+    base = preset("train", steps=8, batch_size=4, warmup_steps=2, log_every=2, save_every=2, seed=5)
+    base = dataclasses.replace(base, loader=dataclasses.replace(base.loader, mode="stream", workers=2,
+                                                                segment_frames=8, shuffle_segments=2))
+    ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features), loader=base.loader)
+    assert not ds.cached
+    kw = dict(features=features, stats=stats, fps=fps, show_progress=False)
+    full = fit(cfg, base, ds, out_dir=tmp_path / "full", **kw)
+    fit(cfg, dataclasses.replace(base, stop_after=4), ds, out_dir=tmp_path / "half", **kw)
+    resumed = fit(cfg, dataclasses.replace(base, resume=True), ds, out_dir=tmp_path / "half", **kw)
+    a, b = (load_file(str(tmp_path / d / "model.safetensors")) for d in ("full", "half"))
+    assert max((a[k] - b[k]).abs().max().item() for k in a) < 1e-5
+    assert resumed["final_loss"] == pytest.approx(full["final_loss"], rel=1e-4)
+    cached = fit(cfg, base, windowed_dataset(recorded, cfg.delta_timestamps(fps, features)),
+                 out_dir=tmp_path / "cached", **kw)
+    assert cached["final_loss"] != pytest.approx(full["final_loss"], rel=1e-6)  # another order: not a no-op

@@ -51,3 +51,32 @@ def test_robo_train_missing_stats_is_one_line_error(recorded, tmp_path):
     done = robo("train", "policy=bc", "train.steps=2", "tracking.enabled=false", cwd=project)
     assert done.returncode != 0
     assert "robo stats" in done.stderr + done.stdout and "Traceback" not in done.stderr
+
+
+def test_robo_train_streams_at_the_policys_resolution_and_the_policy_scales_live_frames(recorded, tmp_path):
+    import numpy as np
+    import torch
+
+    from robo.policy.base import resize_images
+    from robo.train.checkpoint import load_policy
+
+    project = tmp_path / "project"
+    shutil.copytree(ROOT / "conf", project / "conf")
+    shutil.copytree(recorded, project / "data" / "dataset")
+    done = robo("train", "policy=bc", "policy.vision.channels=[8,16]", "policy.vision.resize=[16,16]",
+                "train.loader.mode=stream", "train.loader.segment_frames=8", "train.steps=6", "train.batch_size=8",
+                "train.threads=1", cwd=project)
+    assert done.returncode == 0, done.stdout + done.stderr
+    import mlflow
+
+    mlflow.set_tracking_uri(f"sqlite:///{project / '.robo' / 'mlflow.db'}")
+    run = mlflow.search_runs(experiment_names=["robo"], output_format="list")[0]
+    assert run.data.params["loader_mode"] == "stream" and run.data.params["train.loader.mode"] == "stream"
+    policy = load_policy(project / "data" / "checkpoints" / "bc")
+    assert policy.image_encoder.map_shape[1:] == (2, 2)  # built for 16x16 inputs (stem 4x, one stride-2 stage)
+    frame = np.random.default_rng(0).integers(0, 256, (1, 32, 32, 3), dtype=np.uint8)  # the camera's own size
+    obs = {"observation.state": torch.zeros(1, 4), "observation.images.top": frame}
+    small = resize_images(torch.from_numpy(frame).permute(0, 3, 1, 2).float() / 255, (16, 16))
+    full = policy.predict_action_chunk(obs)
+    policy.reset()
+    assert torch.allclose(full, policy.predict_action_chunk({**obs, "observation.images.top": small}), atol=1e-6)
