@@ -9,6 +9,8 @@ CPU preset, two 96x96 cameras), records a synthetic dataset of the same shape th
 writer (10 episodes x 120 frames, h264), and runs `robo.train.trainer.fit` — the loop
 `robo train` runs, on the batched loader — for a few steps per policy. Prints the median of
 `--runs` runs; data wait = time the loop blocked on the next batch over the whole step time.
+`--root DIR` trains on an existing dataset instead (e.g. the 480x640 one benchmarks/dataset_loader.py
+--size writes), `--resize HxW` sets policy.vision.resize and `--loader stream` train.loader.mode.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None, help="train.loader.workers (decoding threads)")
     ap.add_argument("--loader", choices=["auto", "cache", "stream"], default="auto", help="train.loader.mode")
     ap.add_argument("--policies", nargs="+", default=None, help="default: the preset's pipeline.policies")
+    ap.add_argument("--root", type=Path, default=None, help="an existing dataset (default: a synthetic one)")
+    ap.add_argument("--resize", default=None, help="HxW: policy.vision.resize")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cfg = validate(compose([f"+experiment={args.experiment}"] if args.experiment else []))
@@ -45,14 +49,17 @@ def main() -> None:
     options = dataclasses.replace(options, loader=dataclasses.replace(options.loader, workers=args.workers,
                                                                       mode=args.loader))
     with tempfile.TemporaryDirectory() as tmp:
-        root = make_dataset(Path(tmp) / "ds", episodes=10, frames=120, cameras=cams, size=cfg.env.image_size, dim=6,
-                            action_dim=6, codec="h264", motion="bimodal")
+        root = args.root or make_dataset(Path(tmp) / "ds", episodes=10, frames=120, cameras=cams,
+                                         size=cfg.env.image_size, dim=6, action_dim=6, codec="h264", motion="bimodal")
         fps, features, stats = read_meta(root)
         print(f"experiment={args.experiment or 'default'} cameras={list(cams) or 'none'} batch={options.batch_size} "
               f"steps={args.steps} runs={args.runs} threads={args.threads} loader={args.loader} workers={args.workers}")
         print(f"{'policy':<10} {'params':>8} {'samples/s':>10} {'step ms':>8} {'data wait':>10}")
         for name in args.policies or list(cfg.pipeline.policies):
             policy = typed(cfg.policies[name])
+            if args.resize:
+                size = [int(v) for v in args.resize.lower().split("x")]
+                policy = dataclasses.replace(policy, vision=dataclasses.replace(policy.vision, resize=size))
             data = windowed_dataset(root, policy.delta_timestamps(fps, features), image_size=policy.image_size(),
                                     loader=options.loader)
             runs = [fit(policy, options, data, features=features, stats=stats, fps=fps, out_dir=Path(tmp) / name,
