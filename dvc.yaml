@@ -88,6 +88,7 @@ stages:
       cmd: >-
         robo train --params params.yaml policy=${item}
         paths.checkpoint=${paths.checkpoints}/${item}
+        paths.training=${paths.trainings}/${item}
       deps:
         - ${paths.dataset}
         - stages/train.py
@@ -101,10 +102,10 @@ stages:
       outs:
         - ${paths.checkpoints}/${item}
       metrics:
-        - ${paths.checkpoints}/${item}_metrics.json:
+        - ${paths.trainings}/${item}/metrics.json:
             cache: false
       plots:
-        - ${paths.checkpoints}/${item}_loss.tsv:
+        - ${paths.trainings}/${item}/loss.tsv:
             cache: false
             x: step
             y: loss

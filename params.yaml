@@ -8,6 +8,8 @@ paths:
   dataset: data/dataset
   checkpoints: data/checkpoints
   checkpoint: data/checkpoints/diffusion
+  trainings: reports/train
+  training: reports/train/diffusion
   evaluations: reports/eval
   evaluation: reports/eval/diffusion
   report: reports/report
@@ -181,8 +183,6 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
-  metrics_file: null
-  curve_file: null
 eval:
   episodes: 50
   seed: 100000

@@ -26,5 +26,13 @@ if [ "${1:-}" = dev ]; then
   # openpi's published client, for the tests that talk to `robo deploy serve` through it unchanged;
   # --no-deps: its pins (e.g. an older numpy) are not what it needs to speak the protocol
   .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps "openpi-client==0.1.2"
+  # headless Chromium, for the test that opens `dvc plots show`'s page without a network
+  if ! command -v chromium >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+      apt-get update -qq && apt-get install -y -qq chromium >/dev/null
+    else
+      echo "setup: install chromium (Debian: chromium) for tests/pipeline/test_dag.py's plots test" >&2
+    fi
+  fi
 fi
 echo "setup: robo installed in .venv (activate with: . .venv/bin/activate)"

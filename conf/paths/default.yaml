@@ -9,7 +9,9 @@ validation: ${paths.reports}/validate.json
 annotated_dataset: ${paths.root}/annotated
 dataset: ${paths.root}/dataset
 checkpoints: ${paths.root}/checkpoints
-checkpoint: ${paths.checkpoints}/${policy.name}   # also <checkpoint>_metrics.json and <checkpoint>_loss.tsv beside it
+checkpoint: ${paths.checkpoints}/${policy.name}
+trainings: ${paths.reports}/train
+training: ${paths.trainings}/${policy.name}   # the training's metrics.json and loss.tsv (small, git-tracked)
 evaluations: ${paths.reports}/eval
 evaluation: ${paths.evaluations}/${policy.name}
 report: ${paths.reports}/report

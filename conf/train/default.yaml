@@ -26,5 +26,3 @@ stop_after: null
 save_every: 500
 keep_checkpoints: 2
 log_every: 25
-metrics_file: null
-curve_file: null

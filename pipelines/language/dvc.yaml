@@ -84,6 +84,7 @@ stages:
   train:
     do:
       cmd: robo train --params pipelines/language/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
+        paths.training=${paths.trainings}/${item}
       deps:
       - ${paths.dataset}
       - stages/train.py
@@ -92,7 +93,7 @@ stages:
       - robo/policy
       - robo/train
       metrics:
-      - ${paths.checkpoints}/${item}_metrics.json:
+      - ${paths.trainings}/${item}/metrics.json:
           cache: false
       outs:
       - ${paths.checkpoints}/${item}
@@ -101,7 +102,7 @@ stages:
         - policies.${item}
         - train
       plots:
-      - ${paths.checkpoints}/${item}_loss.tsv:
+      - ${paths.trainings}/${item}/loss.tsv:
           cache: false
           x: step
           y: loss

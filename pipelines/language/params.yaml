@@ -8,6 +8,8 @@ paths:
   dataset: data/language/dataset
   checkpoints: data/language/checkpoints
   checkpoint: data/language/checkpoints/diffusion
+  trainings: reports/language/train
+  training: reports/language/train/diffusion
   evaluations: reports/language/eval
   evaluation: reports/language/eval/diffusion
   report: reports/language/report
@@ -184,8 +186,6 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
-  metrics_file: null
-  curve_file: null
 eval:
   episodes: 30
   seed: 100000

@@ -8,6 +8,8 @@ paths:
   dataset: data/pick_place/dataset
   checkpoints: data/pick_place/checkpoints
   checkpoint: data/pick_place/checkpoints/diffusion
+  trainings: reports/pick_place/train
+  training: reports/pick_place/train/diffusion
   evaluations: reports/pick_place/eval
   evaluation: reports/pick_place/eval/diffusion
   report: reports/pick_place/report
@@ -174,8 +176,6 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
-  metrics_file: null
-  curve_file: null
 eval:
   episodes: 30
   seed: 100000

@@ -87,6 +87,8 @@ class PathsConfig(Schema):
     dataset: str = param("stats writes the final version (with meta/stats.json) here; train reads it")
     checkpoints: str = param("train writes one checkpoint folder per policy below this")
     checkpoint: str = param("the checkpoint folder of this run (train writes, eval and deploy read)")
+    trainings: str = param("train writes one folder of figures per policy below this")
+    training: str = param("train writes the metrics JSON and loss curve TSV of this run here (git-tracked)")
     evaluations: str = param("eval writes one folder per policy below this")
     evaluation: str = param("eval writes metrics, episodes and rollouts of this run here")
     report: str = param("report writes its table, metrics JSON and bar chart here")

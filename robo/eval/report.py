@@ -21,6 +21,9 @@ def _pct(v: Any) -> str:
     return f"{v:.0%}" if isinstance(v, (int, float)) else "–"
 
 
+# the report's metrics.json: per policy, the figures that compare runs
+HEADLINE = ("success_rate", "success_ci_low", "success_ci_high", "instruction_following_rate")
+
 # optional columns: (heading, the figure), shown when some policy has the figure
 EXTRA = [
     ("follows instruction", lambda r: r.get("instruction_following_rate")),
@@ -79,7 +82,9 @@ def report(evaluations: str | Path, policies: list[str], out: str | Path, option
     episodes = rows[0]["episodes"] if rows else 0
     text = f"# {options.title}\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
     atomic.write_text(out / "report.md", text)
-    atomic.write_json(out / "metrics.json", {r["policy"]: {k: v for k, v in r.items() if k != "policy"} for r in rows})
+    # the headline figures only (a few columns in `dvc metrics show`); every figure stays in
+    # evaluations/<policy>/metrics.json
+    atomic.write_json(out / "metrics.json", {r["policy"]: {k: r[k] for k in HEADLINE if k in r} for r in rows})
     # dvc plots: one record per policy, drawn as bars
     atomic.write_json(out / "success.json", [{"policy": r["policy"], "success_rate": r["success_rate"]} for r in rows])
     from robo.eval.plots import success_bars

@@ -49,8 +49,6 @@ class TrainConfig(Schema):
     keep_checkpoints: int = param("checkpoints kept: the latest at paths.checkpoint, older ones in "
                                   ".<checkpoint>.history/", min=1)
     log_every: int = param("log loss, lr and samples/s every N steps", min=1)
-    metrics_file: Optional[str] = param("DVC metrics JSON; null: <paths.checkpoint>_metrics.json")
-    curve_file: Optional[str] = param("DVC plot TSV (step, loss, lr); null: <paths.checkpoint>_loss.tsv")
 
     def check(self) -> None:
         if len(self.betas) != 2:

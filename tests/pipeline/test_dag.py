@@ -107,6 +107,36 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     assert "success_rate" in shown.stdout
 
 
+def _rendered_plots(page: Path, profile: Path) -> int:
+    """Canvases vega drew in `page`, opened by headless Chromium with every network request sent to
+    a closed port (only file:// loads)."""
+    import shutil
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.fail("chromium not found: scripts/setup.sh dev installs it (Debian: apt-get install chromium)")
+    out = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                          "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                          f"--user-data-dir={profile}", "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
+                          "--virtual-time-budget=15000", "--dump-dom", page.as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    return len(re.findall(r'<canvas[^>]*class="marks"', out.stdout))
+
+
+def test_dvc_plots_show_renders_offline(repo: Path, tmp_path: Path) -> None:
+    """The project's plot page inlines vega (.dvc/plots/offline.html); DVC's own loads it from a CDN."""
+    plots = json.loads(_dvc(repo, "plots", "show", "--json").stdout)["data"]
+    vega = [k for k, v in plots.items() if any(r.get("type") == "vega" for r in v)]
+    assert len(vega) >= len(POLICIES) + 1, sorted(plots)  # a loss curve per policy, the report's success
+    _dvc(repo, "plots", "show", "-o", str(tmp_path / "offline"))
+    assert _rendered_plots(tmp_path / "offline" / "index.html", tmp_path / "p1") == len(vega)
+    from dvc_render.html import PAGE_HTML
+
+    (tmp_path / "cdn.html").write_text(PAGE_HTML)
+    _dvc(repo, "plots", "show", "-o", str(tmp_path / "cdn"), "--html-template", str(tmp_path / "cdn.html"))
+    assert _rendered_plots(tmp_path / "cdn" / "index.html", tmp_path / "p2") == 0  # the test can fail
+
+
 def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     from mlflow.tracking import MlflowClient
 
@@ -132,52 +162,88 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
     assert ran == {*(f"eval@{p}" for p in POLICIES), "report"}, rerun[-2000:]
 
 
-def test_queued_sweep_runs_each_experiment_and_groups_its_runs(repo: Path) -> None:
-    """`dvc exp run --queue` with a policy sweep, `dvc queue start -j 2`, `dvc exp show`."""
+def readme_sweep() -> list[list[str]]:
+    """The dvc commands of the README's "Sweeping the whole pipeline" block, as argument lists."""
+    import shlex
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = text.split("### Sweeping the whole pipeline with DVC experiments", 1)[1].split("\n\n", 3)[2]
+    lines = block.replace("\\\n", " ").splitlines()
+    return [shlex.split(line, comments=True) for line in lines if line.strip().startswith("dvc ")]
+
+
+def _wait_for_queue(repo: Path, expect: int, timeout: float = 1200) -> None:
     import time
 
-    from mlflow.tracking import MlflowClient
-
-    tiny = [a for o in TINY if not o.startswith("pipeline.") for a in ("-S", o)]
-    _dvc(repo, "exp", "run", "--queue", *tiny, "-S", "pipeline.policies=[bc],[flow]",
-         "-S", "pipeline.deployed=[]", "-S", "train.seed=1")
-    _dvc(repo, "queue", "start", "-j", "2")
-    deadline = time.monotonic() + 900
+    deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         status = _dvc(repo, "queue", "status").stdout
         if not re.search(r"\b(Queued|Running)\b", status):
             break
         time.sleep(5)
-    assert "Failed" not in status and status.count("Success") == 2, status
+    assert "Failed" not in status and status.count("Success") == expect, status
+
+
+def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment(repo: Path, tmp_path: Path) -> None:
+    """The README's commands as written (tiny settings added through -S), then exp show, apply,
+    branch and push to a bare git remote."""
+    from mlflow.tracking import MlflowClient
+
+    commands = readme_sweep()
+    assert [c[:3] for c in commands] == [["dvc", "exp", "run"], ["dvc", "queue", "start"],
+                                         ["dvc", "queue", "status"], ["dvc", "exp", "show"]], commands
+    tiny = [a for o in TINY if not o.startswith("pipeline.") for a in ("-S", o)]
+    _dvc(repo, *commands[0][1:], *tiny)
+    _dvc(repo, *commands[1][1:])
+    _wait_for_queue(repo, 6)
     rows = json.loads(_dvc(repo, "exp", "show", "--json").stdout)
     exps = [e for row in rows for e in (row.get("experiments") or [])]
     found = {}
     for exp in exps:
         data = exp["revs"][0]["data"]
-        seed = data["params"]["params.yaml"]["data"]["train"]["seed"]
-        policies = data["params"]["params.yaml"]["data"]["pipeline"]["policies"]
-        metrics = data["metrics"]
-        assert len(policies) == 1, policies
-        success = metrics[f"reports/eval/{policies[0]}/metrics.json"]["data"]["success_rate"]
-        found[(policies[0], seed)] = success
-    # seeds other than the repro's 0, so DVC's run cache cannot stand in for any training
-    assert set(found) == {("bc", 1), ("flow", 1)}, found
+        params = data["params"]["params.yaml"]["data"]
+        (policy,) = params["pipeline"]["policies"]
+        found[(policy, params["train"]["seed"])] = data["metrics"][f"reports/eval/{policy}/metrics.json"]["data"][
+            "success_rate"]
+        assert f"reports/train/{policy}/metrics.json" in data["metrics"]  # the training's figures too
+    assert set(found) == {(p, s) for p in ("diffusion", "flow") for s in range(3)}, found
+    assert all(0 <= v <= 1 for v in found.values())
+    # the README's table: a figure, not DVC's "!" for a missing metric, in each experiment's row
+    table = _dvc(repo, *commands[3][1:]).stdout
+    rows = [r for r in table.splitlines() if re.search(r"\[?(diffusion|flow)\]?", r) and "|" in r]
+    assert len(rows) == 6 and all(re.search(r"\|\s*(0|1|0\.\d+)\s*\|", r) and "!" not in r for r in rows), table
+
     # The queue ran in temporary copies; their MLflow runs are in the project's own store.
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
-    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id],
-                              "tags.`robo.dvc_exp` != ''")
+    runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id], "tags.`robo.dvc_exp` != ''")
     trains = [r for r in runs if r.data.tags.get("robo.stage") == "train"]
     assert {(r.data.tags["robo.dvc_stage"], r.data.params["train.seed"]) for r in trains} >= {
-        ("train@bc", "1"), ("train@flow", "1")}
-    assert len({r.data.tags["robo.dvc_exp"] for r in trains}) == 2
+        ("train@diffusion", "1"), ("train@flow", "2")}  # seed 0 of diffusion may come from DVC's run cache
     groups = {r.data.tags["robo.group"] for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-exp-")
+
+    # apply, branch and push one experiment
+    name = next(e["name"] for e in exps if e["revs"][0]["data"]["params"]["params.yaml"]["data"]["train"]["seed"] == 2
+                and e["revs"][0]["data"]["params"]["params.yaml"]["data"]["pipeline"]["policies"] == ["flow"])
+    _dvc(repo, "exp", "apply", name)
+    applied = yaml.safe_load((repo / "params.yaml").read_text())
+    assert applied["train"]["seed"] == 2 and applied["pipeline"]["policies"] == ["flow"]
+    metrics = json.loads((repo / "reports" / "eval" / "flow" / "metrics.json").read_text())
+    assert metrics["success_rate"] == found[("flow", 2)]
+    _dvc(repo, "exp", "branch", name, "flow-seed-2")
+    shown = git(repo, "show", "flow-seed-2:params.yaml").stdout
+    assert yaml.safe_load(shown)["train"]["seed"] == 2
+    git(repo, "checkout", "-q", "--", ".")
+    git(repo, "init", "-q", "--bare", str(tmp_path / "remote.git"))
+    git(repo, "remote", "add", "shared", str(tmp_path / "remote.git"))
+    _dvc(repo, "exp", "push", "shared", name)
+    refs = git(tmp_path / "remote.git", "for-each-ref", "refs/exps").stdout
+    assert name in refs, refs
 
 
 def test_a_first_parallel_queue_on_a_fresh_clone_logs_every_experiment(tmp_path) -> None:
     """`dvc queue start -j 4` before the project's tracking store exists: each experiment's
     first use of the store used to race MLflow's schema migration."""
-    import time
 
     from mlflow.tracking import MlflowClient
 
@@ -185,13 +251,7 @@ def test_a_first_parallel_queue_on_a_fresh_clone_logs_every_experiment(tmp_path)
     assert not (repo / ".robo").exists()
     _dvc(repo, "exp", "run", "--queue", "calibrate", "-S", "robot.id=arm_a,arm_b,arm_c,arm_d")
     _dvc(repo, "queue", "start", "-j", "4")
-    deadline = time.monotonic() + 600
-    while time.monotonic() < deadline:
-        status = _dvc(repo, "queue", "status").stdout
-        if not re.search(r"\b(Queued|Running)\b", status):
-            break
-        time.sleep(3)
-    assert "Failed" not in status and status.count("Success") == 4, status
+    _wait_for_queue(repo, 4, timeout=600)
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id])
     assert {r.data.params["robot.id"] for r in runs} == {"arm_a", "arm_b", "arm_c", "arm_d"}

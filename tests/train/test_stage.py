@@ -24,9 +24,9 @@ def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_p
     assert "final_loss" in done.stdout
     config = json.loads((ckpt / "config.json").read_text())
     assert config["step"] == 10 and config["policy"]["down_dims"] == [16, 32]
-    metrics = json.loads((project / "data" / "checkpoints" / "flow_metrics.json").read_text())
+    metrics = json.loads((project / "reports" / "train" / "flow" / "metrics.json").read_text())
     assert metrics["step"] == 10 and metrics["samples_per_s"] > 0 and 0 <= metrics["data_wait_share"] <= 1
-    curve = (project / "data" / "checkpoints" / "flow_loss.tsv").read_text().splitlines()
+    curve = (project / "reports" / "train" / "flow" / "loss.tsv").read_text().splitlines()
     assert curve[0] == "step\tloss\tlr" and curve[-1].startswith("10\t")
 
     import mlflow
