@@ -108,7 +108,7 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
 
 
 def _rendered_plots(page: Path, profile: Path) -> int:
-    """Canvases vega drew in `page`, opened by headless Chromium with every network request sent to
+    """Non-empty canvases vega drew in `page`, opened by headless Chromium with every network request sent to
     a closed port (only file:// loads)."""
     import shutil
 
@@ -120,7 +120,8 @@ def _rendered_plots(page: Path, profile: Path) -> int:
                           f"--user-data-dir={profile}", "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
                           "--virtual-time-budget=15000", "--dump-dom", page.as_uri()],
                          capture_output=True, text=True, timeout=120)
-    return len(re.findall(r'<canvas[^>]*class="marks"', out.stdout))
+    # the per-task pipelines' plots (not run here) get empty 0x0 frames
+    return len(re.findall(r'<canvas width="[1-9]\d*" height="[1-9]\d*" class="marks"', out.stdout))
 
 
 def test_dvc_plots_show_renders_offline(repo: Path, tmp_path: Path) -> None:
