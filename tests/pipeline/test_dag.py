@@ -211,7 +211,7 @@ def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment
     assert all(0 <= v <= 1 for v in found.values())
     # the README's table: a figure, not DVC's "!" for a missing metric, in each experiment's row
     table = _dvc(repo, *commands[3][1:]).stdout
-    rows = [r for r in table.splitlines() if re.search(r"\[?(diffusion|flow)\]?", r) and "|" in r]
+    rows = [r for r in table.splitlines() if "── " in r]  # the experiments, under their baseline
     assert len(rows) == 6 and all(re.search(r"\|\s*(0|1|0\.\d+)\s*\|", r) and "!" not in r for r in rows), table
 
     # The queue ran in temporary copies; their MLflow runs are in the project's own store.
