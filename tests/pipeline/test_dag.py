@@ -105,6 +105,11 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
         assert (deployment / "latency.png").stat().st_size > 10_000
     shown = _dvc(repo, "metrics", "show", "--json")
     assert "success_rate" in shown.stdout
+    # the README's short command: the report's headline figures, no warnings about other pipelines
+    short = _dvc(repo, "metrics", "show", "reports/report/metrics.json")
+    assert "WARNING" not in short.stderr + short.stdout, short.stderr
+    assert all(f"{p}.success_rate" in short.stdout for p in POLICIES), short.stdout
+    assert len(short.stdout.splitlines()[0].split()) <= 1 + 4 * len(POLICIES)  # a short table
 
 
 def _rendered_plots(page: Path, profile: Path) -> int:
@@ -226,7 +231,13 @@ def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment
     # apply, branch and push one experiment
     name = next(e["name"] for e in exps if e["revs"][0]["data"]["params"]["params.yaml"]["data"]["train"]["seed"] == 2
                 and e["revs"][0]["data"]["params"]["params.yaml"]["data"]["pipeline"]["policies"] == ["flow"])
-    _dvc(repo, "exp", "apply", name)
+    out = _dvc(repo, "exp", "apply", name, check=False)
+    # DVC's checkout refuses outputs of stages that never ran (dvc.lock has no hash for them): here
+    # those of the per-task pipelines, which share this DVC project. It applies everything else.
+    if out.returncode:
+        text = out.stdout + out.stderr
+        failed = text.split("Checkout failed for following targets:", 1)[1].split("Is your cache", 1)[0].split()
+        assert failed and all(re.match(r"(data|reports)/(pick_place|language)/", f) for f in failed), text[-3000:]
     applied = yaml.safe_load((repo / "params.yaml").read_text())
     assert applied["train"]["seed"] == 2 and applied["pipeline"]["policies"] == ["flow"]
     metrics = json.loads((repo / "reports" / "eval" / "flow" / "metrics.json").read_text())
