@@ -22,7 +22,7 @@ def _pct(v: Any) -> str:
 
 
 # the report's metrics.json: per policy, the figures that compare runs
-HEADLINE = ("success_rate", "success_ci_low", "success_ci_high", "instruction_following_rate")
+HEADLINE = ("success_rate", "instruction_following_rate")  # the 95% intervals are in report.md
 
 # optional columns: (heading, the figure), shown when some policy has the figure
 EXTRA = [

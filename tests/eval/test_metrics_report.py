@@ -81,7 +81,7 @@ def test_report_table_metrics_and_chart(tmp_path: Path) -> None:
     assert (tmp_path / "rep" / "success.png").stat().st_size > 5000
     headline = json.loads((tmp_path / "rep" / "metrics.json").read_text())  # what `dvc metrics show` prints
     assert set(headline) == {"bc", "flow"} and headline["bc"]["success_rate"] == 0.4
-    assert set(headline["bc"]) == {"success_rate", "success_ci_low", "success_ci_high"}
+    assert set(headline["bc"]) == {"success_rate"}
     with pytest.raises(RoboError, match="act"):
         report(tmp_path / "eval", ["bc", "act"], tmp_path / "rep", options)
 

@@ -109,7 +109,7 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     short = _dvc(repo, "metrics", "show", "reports/report/metrics.json")
     assert "WARNING" not in short.stderr + short.stdout, short.stderr
     assert all(f"{p}.success_rate" in short.stdout for p in POLICIES), short.stdout
-    assert len(short.stdout.splitlines()[0].split()) <= 1 + 4 * len(POLICIES)  # a short table
+    assert len(short.stdout.splitlines()[0].split()) <= 1 + 2 * len(POLICIES)  # a short table
 
 
 def _rendered_plots(page: Path, profile: Path) -> int:
