@@ -162,8 +162,8 @@ stages:
     plots:
       - ${paths.report}/success.json:
           cache: false
-          x: policy
-          y: success_rate
+          x: success_rate       # bar_horizontal: the value on x, the category on y
+          y: policy
           template: bar_horizontal
 
   # Asynchronous inference in simulation, per policy: its checkpoint behind the policy server, the

@@ -160,8 +160,8 @@ stages:
     - ${paths.report}/success.json:
         cache: false
         template: bar_horizontal
-        x: policy
-        y: success_rate
+        x: success_rate
+        y: policy
     wdir: ../..
   deploy:
     do:
