@@ -143,6 +143,28 @@ def test_dvc_plots_show_renders_offline(repo: Path, tmp_path: Path) -> None:
     assert _rendered_plots(tmp_path / "cdn" / "index.html", tmp_path / "p2") == 0  # the test can fail
 
 
+def test_a_dvc_remote_gives_a_fresh_clone_the_same_artefacts_and_nothing_to_rerun(repo: Path, tmp_path: Path) -> None:
+    """dvc push to a local remote, git clone, dvc pull: byte-identical datasets and checkpoints."""
+    import filecmp
+
+    _dvc(repo, "remote", "add", "-d", "shared", str(tmp_path / "store"))
+    _dvc(repo, "push", "dvc.yaml")  # the default pipeline's outputs (the per-task ones never ran)
+    git(repo, "add", "-A")
+    git(repo, "commit", "-qm", "tiny run")
+    clone = tmp_path / "clone"
+    git(tmp_path, "clone", "-q", str(repo), str(clone))
+    _dvc(clone, "pull", "dvc.yaml")
+    params = yaml.safe_load((repo / "params.yaml").read_text())["paths"]
+    folders = [params["dataset"], params["raw_dataset"], *(f"{params['checkpoints']}/{p}" for p in POLICIES)]
+    for folder in folders:
+        mine = sorted(p.relative_to(repo) for p in (repo / folder).rglob("*") if p.is_file())
+        theirs = sorted(p.relative_to(clone) for p in (clone / folder).rglob("*") if p.is_file())
+        assert mine and mine == theirs, folder
+        assert all(filecmp.cmp(repo / f, clone / f, shallow=False) for f in mine), folder
+    again = _dvc(clone, "repro", "dvc.yaml")
+    assert "Running stage" not in again.stdout, again.stdout[-2000:]
+
+
 def test_stage_runs_of_one_repro_share_a_group(repo: Path) -> None:
     from mlflow.tracking import MlflowClient
 
