@@ -18,7 +18,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,11 +63,18 @@ class TrainState:
             state["rng/cuda"] = torch.cuda.get_rng_state()
         return state, {"step": self.step, "param_groups": groups, "curve": self.curve}
 
-    def restore(self, directory: Path, options: TrainConfig) -> None:
+    def restore(self, directory: Path, options: TrainConfig, world: int = 1) -> None:
         tensors, meta = ckpt.load_training_state(directory, options.keep_checkpoints)
         if meta.get("batch_size") != options.batch_size:
             raise RoboError(f"{directory}: saved with train.batch_size={meta.get('batch_size')}, now "
                             f"{options.batch_size}: resume needs the same batch size")
+        saved_world = int(meta.get("world", 1))
+        if saved_world != world:
+            from robo.console import warn
+
+            # each step draws batch_size x world samples: another world size is another data order
+            warn(f"{directory}: saved by {saved_world} training process(es), resumed on {world}: the data order "
+                 "from here differs from an uninterrupted run's (same world size: the same order)")
         part = {p: {k[len(p):]: v for k, v in tensors.items() if k.startswith(p)} for p in ("model/", "ema/")}
         self.policy.load_state_dict(part["model/"], strict=True)
         self.optimizer.load_state_dict(ckpt.optimizer_from_tensors(tensors, meta["param_groups"]))
@@ -82,8 +89,10 @@ class TrainState:
 class Meter:
     """Loss windows, timing (compute vs. waiting for data) and the loss curve; logs every N steps."""
 
-    def __init__(self, options: TrainConfig, samples_per_step: int, curve: list, end_step: int):
+    def __init__(self, options: TrainConfig, samples_per_step: int, curve: list, end_step: int,
+                 reduce: Callable[[torch.Tensor], torch.Tensor] | None = None):
         self.options, self.samples_per_step, self.curve, self.end_step = options, samples_per_step, curve, end_step
+        self.reduce = reduce  # DDP: the mean over the ranks, so the curve is the whole batch's loss
         self.losses: list[torch.Tensor] = []
         self.logs: dict[str, list[torch.Tensor]] = {}
         self.window_start = time.perf_counter()
@@ -102,7 +111,8 @@ class Meter:
             return
         now = time.perf_counter()
         elapsed = now - self.window_start
-        mean = float(torch.stack(self.losses).float().mean())
+        mean = torch.stack(self.losses).float().mean()
+        mean = float(self.reduce(mean) if self.reduce is not None else mean)
         samples = len(self.losses) * self.samples_per_step
         figures = {"loss": mean, "lr": lr, "samples_per_s": samples / max(elapsed, 1e-9),
                    "data_wait_share": self.wait / max(elapsed, 1e-9)}
@@ -182,7 +192,7 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     optimizer = make_optimizer(model, options, lr, weight_decay, fabric.device)
     state = TrainState(model, optimizer, EMA(model, pcfg.ema_power, pcfg.ema_max_decay) if pcfg.use_ema else None)
     if options.resume:
-        state.restore(out_dir, options)
+        state.restore(out_dir, options, world)
         if state.step >= options.steps:
             raise RoboError(f"{out_dir} is already at step {state.step} >= train.steps={options.steps}: "
                             "raise train.steps to train further")
@@ -197,7 +207,8 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     module, optimizer = fabric.setup(model, optimizer)
     batches = train_batches(dataset, options.loader, batch_size=options.batch_size, seed=options.seed,
                             start_step=state.step, end_step=end, rank=rank, world=world)
-    meter = Meter(options, options.batch_size * world, state.curve, end)
+    reduce = (lambda t: fabric.all_reduce(t, reduce_op="mean")) if world > 1 else None
+    meter = Meter(options, options.batch_size * world, state.curve, end, reduce)
     tracking.log_params({"policy_parameters": sum(p.numel() for p in model.parameters()),
                          "dataset_frames": len(dataset),
                          "loader_mode": "cache" if getattr(dataset, "cached", True) else "stream"})
