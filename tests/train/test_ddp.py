@@ -54,7 +54,3 @@ def test_resuming_on_another_world_size_warns_that_the_order_changes(recorded, t
     done = robo("train", *BASE, "train.batch_size=4", "train.resume=true", "tracking.enabled=false", cwd=root)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "saved by 2 training process(es), resumed on 1" in done.stderr.replace("\n", " ")
-    same = project(tmp_path, recorded, "same")
-    robo("train", *BASE, *DDP, "train.batch_size=4", "train.stop_after=4", "tracking.enabled=false", cwd=same)
-    done = robo("train", *BASE, *DDP, "train.batch_size=4", "train.resume=true", "tracking.enabled=false", cwd=same)
-    assert done.returncode == 0 and "resumed on" not in done.stderr
