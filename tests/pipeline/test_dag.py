@@ -212,6 +212,7 @@ def _wait_for_queue(repo: Path, expect: int, timeout: float = 1200) -> None:
     assert "Failed" not in status and status.count("Success") == expect, status
 
 
+@pytest.mark.timeout(2400)  # six queued experiments, two at a time: 8-15 min on 2 cores
 def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment(repo: Path, tmp_path: Path) -> None:
     """The README's commands as written (tiny settings added through -S), then exp show, apply,
     branch and push to a bare git remote."""
