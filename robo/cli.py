@@ -174,14 +174,19 @@ def pipeline_command(
     name: str = typer.Argument(..., help="Pipeline folder under pipelines/, e.g. pick_place."),
     check: bool = typer.Option(False, "--check", help="Exit non-zero when the file is out of date."),
 ) -> None:
-    """Write pipelines/NAME/dvc.yaml from the top-level dvc.yaml (same stages, own params file)."""
-    from robo.config.pipelines import render
+    """Write pipelines/NAME/dvc.yaml from the top-level dvc.yaml and make the folder its own DVC project."""
+    from robo.config.pipelines import init_project, project_problems, render
     from robo.project import find_root
 
     try:
         root = find_root()
         target = root / "pipelines" / name / "dvc.yaml"
         text = render(root, name)
+        if check and (problems := project_problems(root, name)):
+            error(f"{problems[0]}: run `robo pipeline {name}`")
+            raise typer.Exit(1)
+        if not check:
+            init_project(root, name)
         _write_or_check(target, text, check, f"is out of date with dvc.yaml: run `robo pipeline {name}`")
     except (typer.Exit, typer.Abort):
         raise

@@ -34,9 +34,18 @@ def artifact_root(root: Path) -> str:
 
 
 def store_root(root: Path) -> Path:
-    """The project whose store a run logs to: DVC's own repository root when DVC runs the stage."""
+    """The project whose store a run logs to: the robo project holding DVC's own repository root
+    when DVC runs the stage (a per-task pipeline's DVC project sits inside the robo project)."""
+    from robo.errors import RoboError
+    from robo.project import find_root
+
     dvc_root = os.environ.get("DVC_ROOT")
-    return Path(dvc_root) if dvc_root and (Path(dvc_root) / ".dvc").is_dir() else root
+    if not (dvc_root and (Path(dvc_root) / ".dvc").is_dir()):
+        return root
+    try:
+        return find_root(Path(dvc_root))
+    except RoboError:
+        return root
 
 
 def params_hash(cfg: DictConfig) -> str:

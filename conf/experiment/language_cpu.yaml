@@ -7,8 +7,8 @@ defaults:
   - /policy@policies.flow_task_id: flow
   - override /env: pick_place_multi
 paths:
-  root: data/language
-  reports: reports/language
+  root: pipelines/language/data       # inside the pipeline's own DVC project (robo pipeline language)
+  reports: pipelines/language/reports
 record:
   episodes: 90            # 15 per (object, target) pair of the 3 cubes x 2 pads
 train:

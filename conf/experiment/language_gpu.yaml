@@ -8,8 +8,8 @@ defaults:
   - override /train: gpu
   - override /policy@policies.flow: flow_gpu
 paths:
-  root: data/language
-  reports: reports/language
+  root: pipelines/language/data       # inside the pipeline's own DVC project (robo pipeline language)
+  reports: pipelines/language/reports
 record:
   episodes: 600
 eval:

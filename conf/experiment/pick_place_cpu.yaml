@@ -5,8 +5,8 @@
 defaults:
   - override /env: pick_place
 paths:
-  root: data/pick_place
-  reports: reports/pick_place
+  root: pipelines/pick_place/data       # inside the pipeline's own DVC project (robo pipeline pick_place)
+  reports: pipelines/pick_place/reports
 record:
   episodes: 60
 train:

@@ -8,8 +8,8 @@ defaults:
   - override /policy@policies.diffusion: diffusion_gpu
   - override /policy@policies.flow: flow_gpu
 paths:
-  root: data/pick_place
-  reports: reports/pick_place
+  root: pipelines/pick_place/data       # inside the pipeline's own DVC project (robo pipeline pick_place)
+  reports: pipelines/pick_place/reports
 record:
   episodes: 200
 eval:

@@ -1,194 +1,176 @@
 # Generated from the top-level dvc.yaml by `robo pipeline language`; do not edit by hand.
-# Parameters: pipelines/language/params.yaml (`robo compose +experiment=language_cpu -o pipelines/language/params.yaml`).
+# Its own DVC project: run DVC here (`cd pipelines/language && dvc repro`, `dvc exp run -S ...`).
+# Parameters: params.yaml (`robo compose +experiment=language_cpu -o pipelines/language/params.yaml`).
 stages:
   calibrate:
-    cmd: robo calibrate --params pipelines/language/params.yaml
+    cmd: robo calibrate --params params.yaml
     deps:
-    - stages/calibrate.py
-    - robo/atomic.py
-    - robo/dataset
-    - robo/env
-    - robo/robot
+    - ../../stages/calibrate.py
+    - ../../robo/atomic.py
+    - ../../robo/dataset
+    - ../../robo/env
+    - ../../robo/robot
     outs:
-    - ${paths.calibration}
+    - ../../${paths.calibration}
     params:
-    - pipelines/language/params.yaml:
-      - env
-      - robot
-      - calibrate
-    wdir: ../..
+    - env
+    - robot
+    - calibrate
   record:
-    cmd: robo record --params pipelines/language/params.yaml
+    cmd: robo record --params params.yaml
     deps:
-    - ${paths.calibration}
-    - stages/record.py
-    - robo/atomic.py
-    - robo/dataset
-    - robo/env
-    - robo/robot
-    - robo/teleop
+    - ../../${paths.calibration}
+    - ../../stages/record.py
+    - ../../robo/atomic.py
+    - ../../robo/dataset
+    - ../../robo/env
+    - ../../robo/robot
+    - ../../robo/teleop
     outs:
-    - ${paths.raw_dataset}
+    - ../../${paths.raw_dataset}
     params:
-    - pipelines/language/params.yaml:
-      - env
-      - robot
-      - teleop
-      - record
-    wdir: ../..
+    - env
+    - robot
+    - teleop
+    - record
   validate:
-    cmd: robo validate --params pipelines/language/params.yaml
+    cmd: robo validate --params params.yaml
     deps:
-    - ${paths.raw_dataset}
-    - ${paths.calibration}
-    - stages/validate.py
-    - robo/atomic.py
-    - robo/dataset
-    - robo/env
-    - robo/robot
+    - ../../${paths.raw_dataset}
+    - ../../${paths.calibration}
+    - ../../stages/validate.py
+    - ../../robo/atomic.py
+    - ../../robo/dataset
+    - ../../robo/env
+    - ../../robo/robot
     metrics:
-    - ${paths.validation}:
+    - ../../${paths.validation}:
         cache: false
     params:
-    - pipelines/language/params.yaml:
-      - validate
-      - env
-    wdir: ../..
+    - validate
+    - env
   annotate:
-    cmd: robo annotate --params pipelines/language/params.yaml
+    cmd: robo annotate --params params.yaml
     deps:
-    - ${paths.raw_dataset}
-    - ${paths.validation}
-    - stages/annotate.py
-    - robo/atomic.py
-    - robo/dataset
+    - ../../${paths.raw_dataset}
+    - ../../${paths.validation}
+    - ../../stages/annotate.py
+    - ../../robo/atomic.py
+    - ../../robo/dataset
     outs:
-    - ${paths.annotated_dataset}
+    - ../../${paths.annotated_dataset}
     params:
-    - pipelines/language/params.yaml:
-      - annotate
-    wdir: ../..
+    - annotate
   stats:
-    cmd: robo stats --params pipelines/language/params.yaml
+    cmd: robo stats --params params.yaml
     deps:
-    - ${paths.annotated_dataset}
-    - stages/stats.py
-    - robo/atomic.py
-    - robo/dataset
+    - ../../${paths.annotated_dataset}
+    - ../../stages/stats.py
+    - ../../robo/atomic.py
+    - ../../robo/dataset
     outs:
-    - ${paths.dataset}
+    - ../../${paths.dataset}
     params:
-    - pipelines/language/params.yaml:
-      - stats
-    wdir: ../..
+    - stats
   train:
     do:
-      cmd: robo train --params pipelines/language/params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
+      cmd: robo train --params params.yaml policy=${item} paths.checkpoint=${paths.checkpoints}/${item}
         paths.training=${paths.trainings}/${item}
       deps:
-      - ${paths.dataset}
-      - stages/train.py
-      - robo/atomic.py
-      - robo/dataset
-      - robo/policy
-      - robo/train
+      - ../../${paths.dataset}
+      - ../../stages/train.py
+      - ../../robo/atomic.py
+      - ../../robo/dataset
+      - ../../robo/policy
+      - ../../robo/train
       metrics:
-      - ${paths.trainings}/${item}/metrics.json:
+      - ../../${paths.trainings}/${item}/metrics.json:
           cache: false
       outs:
-      - ${paths.checkpoints}/${item}
+      - ../../${paths.checkpoints}/${item}
       params:
-      - pipelines/language/params.yaml:
-        - policies.${item}
-        - train
+      - policies.${item}
+      - train
       plots:
-      - ${paths.trainings}/${item}/loss.tsv:
+      - ../../${paths.trainings}/${item}/loss.tsv:
           cache: false
           x: step
           y: loss
-      wdir: ../..
     foreach: ${pipeline.policies}
   eval:
     do:
-      cmd: robo eval --params pipelines/language/params.yaml paths.checkpoint=${paths.checkpoints}/${item}
-        paths.evaluation=${paths.evaluations}/${item}
+      cmd: robo eval --params params.yaml paths.checkpoint=${paths.checkpoints}/${item} paths.evaluation=${paths.evaluations}/${item}
       deps:
-      - ${paths.checkpoints}/${item}
-      - ${paths.dataset}
-      - ${paths.calibration}
-      - stages/eval.py
-      - robo/atomic.py
-      - robo/dataset
-      - robo/env
-      - robo/eval
-      - robo/policy
-      - robo/robot
-      - robo/train
+      - ../../${paths.checkpoints}/${item}
+      - ../../${paths.dataset}
+      - ../../${paths.calibration}
+      - ../../stages/eval.py
+      - ../../robo/atomic.py
+      - ../../robo/dataset
+      - ../../robo/env
+      - ../../robo/eval
+      - ../../robo/policy
+      - ../../robo/robot
+      - ../../robo/train
       metrics:
-      - ${paths.evaluations}/${item}/metrics.json:
+      - ../../${paths.evaluations}/${item}/metrics.json:
           cache: false
       outs:
-      - ${paths.evaluations}/${item}/rollouts
-      - ${paths.evaluations}/${item}/episodes.jsonl
+      - ../../${paths.evaluations}/${item}/rollouts
+      - ../../${paths.evaluations}/${item}/episodes.jsonl
       params:
-      - pipelines/language/params.yaml:
-        - eval
-        - env
-        - robot
-      wdir: ../..
+      - eval
+      - env
+      - robot
     foreach: ${pipeline.policies}
   report:
-    cmd: robo report --params pipelines/language/params.yaml
+    cmd: robo report --params params.yaml
     deps:
-    - ${paths.evaluations}
-    - stages/report.py
-    - robo/atomic.py
-    - robo/eval
+    - ../../${paths.evaluations}
+    - ../../stages/report.py
+    - ../../robo/atomic.py
+    - ../../robo/eval
     metrics:
-    - ${paths.report}/metrics.json:
+    - ../../${paths.report}/metrics.json:
         cache: false
     outs:
-    - ${paths.report}/report.md:
+    - ../../${paths.report}/report.md:
         cache: false
-    - ${paths.report}/success.png:
+    - ../../${paths.report}/success.png:
         cache: false
     params:
-    - pipelines/language/params.yaml:
-      - pipeline
-      - report
+    - pipeline
+    - report
     plots:
-    - ${paths.report}/success.json:
+    - ../../${paths.report}/success.json:
         cache: false
         template: bar_horizontal
         x: success_rate
         y: policy
-    wdir: ../..
   deploy:
     do:
-      cmd: robo deploy --params pipelines/language/params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${item}
+      cmd: robo deploy --params params.yaml deploy.action=bench paths.checkpoint=${paths.checkpoints}/${item}
         paths.deployment=${paths.deployments}/${item}
       deps:
-      - ${paths.checkpoints}/${item}
-      - ${paths.calibration}
-      - stages/deploy.py
-      - robo/atomic.py
-      - robo/dataset
-      - robo/deploy
-      - robo/env
-      - robo/eval
-      - robo/policy
-      - robo/robot
-      - robo/train
+      - ../../${paths.checkpoints}/${item}
+      - ../../${paths.calibration}
+      - ../../stages/deploy.py
+      - ../../robo/atomic.py
+      - ../../robo/dataset
+      - ../../robo/deploy
+      - ../../robo/env
+      - ../../robo/eval
+      - ../../robo/policy
+      - ../../robo/robot
+      - ../../robo/train
       metrics:
-      - ${paths.deployments}/${item}/metrics.json:
+      - ../../${paths.deployments}/${item}/metrics.json:
           cache: false
       outs:
-      - ${paths.deployments}/${item}/latency.png
-      - ${paths.deployments}/${item}/episodes.jsonl
+      - ../../${paths.deployments}/${item}/latency.png
+      - ../../${paths.deployments}/${item}/episodes.jsonl
       params:
-      - pipelines/language/params.yaml:
-        - deploy
-        - env
-        - robot
-      wdir: ../..
+      - deploy
+      - env
+      - robot
     foreach: ${pipeline.deployed}

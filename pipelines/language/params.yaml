@@ -1,20 +1,20 @@
 paths:
-  root: data/language
-  reports: reports/language
-  calibration: data/language/calibration
-  raw_dataset: data/language/raw
-  validation: reports/language/validate.json
-  annotated_dataset: data/language/annotated
-  dataset: data/language/dataset
-  checkpoints: data/language/checkpoints
-  checkpoint: data/language/checkpoints/diffusion
-  trainings: reports/language/train
-  training: reports/language/train/diffusion
-  evaluations: reports/language/eval
-  evaluation: reports/language/eval/diffusion
-  report: reports/language/report
-  deployments: reports/language/deploy
-  deployment: reports/language/deploy/diffusion
+  root: pipelines/language/data
+  reports: pipelines/language/reports
+  calibration: pipelines/language/data/calibration
+  raw_dataset: pipelines/language/data/raw
+  validation: pipelines/language/reports/validate.json
+  annotated_dataset: pipelines/language/data/annotated
+  dataset: pipelines/language/data/dataset
+  checkpoints: pipelines/language/data/checkpoints
+  checkpoint: pipelines/language/data/checkpoints/diffusion
+  trainings: pipelines/language/reports/train
+  training: pipelines/language/reports/train/diffusion
+  evaluations: pipelines/language/reports/eval
+  evaluation: pipelines/language/reports/eval/diffusion
+  report: pipelines/language/reports/report
+  deployments: pipelines/language/reports/deploy
+  deployment: pipelines/language/reports/deploy/diffusion
 env:
   name: pick_place_multi
   task: put the named cube on the named pad
@@ -138,11 +138,11 @@ record:
   video_codec: h264
   max_file_mb: 0.5
 validate:
-  dataset: data/language/raw
+  dataset: pipelines/language/data/raw
   check_videos: true
   tolerance_s: 0.0001
   stats_rtol: 0.0001
-  calibration: data/language/calibration/sim_arm_0.json
+  calibration: pipelines/language/data/calibration/sim_arm_0.json
   calibration_margin: 0.0
   clear_quarantine: false
 annotate:

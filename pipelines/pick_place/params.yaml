@@ -1,20 +1,20 @@
 paths:
-  root: data/pick_place
-  reports: reports/pick_place
-  calibration: data/pick_place/calibration
-  raw_dataset: data/pick_place/raw
-  validation: reports/pick_place/validate.json
-  annotated_dataset: data/pick_place/annotated
-  dataset: data/pick_place/dataset
-  checkpoints: data/pick_place/checkpoints
-  checkpoint: data/pick_place/checkpoints/diffusion
-  trainings: reports/pick_place/train
-  training: reports/pick_place/train/diffusion
-  evaluations: reports/pick_place/eval
-  evaluation: reports/pick_place/eval/diffusion
-  report: reports/pick_place/report
-  deployments: reports/pick_place/deploy
-  deployment: reports/pick_place/deploy/diffusion
+  root: pipelines/pick_place/data
+  reports: pipelines/pick_place/reports
+  calibration: pipelines/pick_place/data/calibration
+  raw_dataset: pipelines/pick_place/data/raw
+  validation: pipelines/pick_place/reports/validate.json
+  annotated_dataset: pipelines/pick_place/data/annotated
+  dataset: pipelines/pick_place/data/dataset
+  checkpoints: pipelines/pick_place/data/checkpoints
+  checkpoint: pipelines/pick_place/data/checkpoints/diffusion
+  trainings: pipelines/pick_place/reports/train
+  training: pipelines/pick_place/reports/train/diffusion
+  evaluations: pipelines/pick_place/reports/eval
+  evaluation: pipelines/pick_place/reports/eval/diffusion
+  report: pipelines/pick_place/reports/report
+  deployments: pipelines/pick_place/reports/deploy
+  deployment: pipelines/pick_place/reports/deploy/diffusion
 env:
   name: pick_place
   task: put the cube in the bin
@@ -128,11 +128,11 @@ record:
   video_codec: h264
   max_file_mb: 0.5
 validate:
-  dataset: data/pick_place/raw
+  dataset: pipelines/pick_place/data/raw
   check_videos: true
   tolerance_s: 0.0001
   stats_rtol: 0.0001
-  calibration: data/pick_place/calibration/sim_arm_0.json
+  calibration: pipelines/pick_place/data/calibration/sim_arm_0.json
   calibration_margin: 0.0
   clear_quarantine: false
 annotate:
