@@ -101,3 +101,28 @@ def robo(*args: str, cwd: Path, env: dict | None = None, timeout: float = 600) -
     full_env = {**os.environ, **(env or {})}
     full_env.pop("ROBO_PROJECT", None)
     return subprocess.run(robo_cmd(*args), cwd=cwd, env=full_env, capture_output=True, text=True, timeout=timeout)
+
+
+def dvc(repo: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run the real `dvc` CLI of this environment in `repo` (text output); assert success unless told not to."""
+    bindir = str(Path(sys.executable).parent)
+    env = {**os.environ, "PATH": bindir + os.pathsep + os.environ.get("PATH", ""), "DVC_NO_ANALYTICS": "1"}
+    out = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo, env=env, capture_output=True, text=True,
+                         timeout=1500)
+    if check:
+        assert out.returncode == 0, f"dvc {' '.join(args)} failed:\n{out.stdout[-4000:]}\n{out.stderr[-4000:]}"
+    return out
+
+
+def wait_for_queue(repo: Path, expect: int, timeout: float = 1200) -> None:
+    """Wait until DVC's experiment queue has nothing queued or running; assert `expect` successes."""
+    import re
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = dvc(repo, "queue", "status").stdout
+        if not re.search(r"\b(Queued|Running)\b", status):
+            break
+        time.sleep(5)
+    assert "Failed" not in status and status.count("Success") == expect, status

@@ -115,6 +115,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     """The rollouts in worker processes, then metrics, episodes and the overlay into `out`.
     Ablation episodes replay the first eval seeds (the same scenes) with the instruction changed."""
     videos = out / "rollouts"
+    videos.mkdir()  # even with eval.videos=0: it is a declared DVC output
     todo: list[dict[str, Any]] = []
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None

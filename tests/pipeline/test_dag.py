@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 from robo_testing import clone_project, git, robo
+from robo_testing import dvc as _dvc
+from robo_testing import wait_for_queue as _wait_for_queue
 
 TINY = [
     "record.episodes=6",
@@ -35,19 +37,6 @@ TINY = [
     "deploy.episode_seconds=1",
 ]
 POLICIES = ("bc", "diffusion", "vla")
-
-
-def _env() -> dict:
-    bindir = str(Path(sys.executable).parent)
-    return {**os.environ, "PATH": bindir + os.pathsep + os.environ.get("PATH", ""), "DVC_NO_ANALYTICS": "1"}
-
-
-def _dvc(repo: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    out = subprocess.run([sys.executable, "-m", "dvc", *args], cwd=repo, env=_env(), capture_output=True,
-                         text=True, timeout=1500)
-    if check:
-        assert out.returncode == 0, f"dvc {' '.join(args)} failed:\n{out.stdout[-4000:]}\n{out.stderr[-4000:]}"
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -148,12 +137,12 @@ def test_a_dvc_remote_gives_a_fresh_clone_the_same_artefacts_and_nothing_to_reru
     import filecmp
 
     _dvc(repo, "remote", "add", "-d", "shared", str(tmp_path / "store"))
-    _dvc(repo, "push", "dvc.yaml")  # the default pipeline's outputs (the per-task ones never ran)
+    _dvc(repo, "push")  # no target: the per-task pipelines are DVC projects of their own
     git(repo, "add", "-A")
     git(repo, "commit", "-qm", "tiny run")
     clone = tmp_path / "clone"
     git(tmp_path, "clone", "-q", str(repo), str(clone))
-    _dvc(clone, "pull", "dvc.yaml")
+    _dvc(clone, "pull")
     params = yaml.safe_load((repo / "params.yaml").read_text())["paths"]
     folders = [params["dataset"], params["raw_dataset"], *(f"{params['checkpoints']}/{p}" for p in POLICIES)]
     for folder in folders:
@@ -200,18 +189,6 @@ def readme_sweep() -> list[list[str]]:
     return [shlex.split(line, comments=True) for line in lines if line.strip().startswith("dvc ")]
 
 
-def _wait_for_queue(repo: Path, expect: int, timeout: float = 1200) -> None:
-    import time
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        status = _dvc(repo, "queue", "status").stdout
-        if not re.search(r"\b(Queued|Running)\b", status):
-            break
-        time.sleep(5)
-    assert "Failed" not in status and status.count("Success") == expect, status
-
-
 @pytest.mark.timeout(2400)  # six queued experiments, two at a time: 8-15 min on 2 cores
 def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment(repo: Path, tmp_path: Path) -> None:
     """The README's commands as written (tiny settings added through -S), then exp show, apply,
@@ -254,13 +231,8 @@ def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment
     # apply, branch and push one experiment
     name = next(e["name"] for e in exps if e["revs"][0]["data"]["params"]["params.yaml"]["data"]["train"]["seed"] == 2
                 and e["revs"][0]["data"]["params"]["params.yaml"]["data"]["pipeline"]["policies"] == ["flow"])
-    out = _dvc(repo, "exp", "apply", name, check=False)
-    # DVC's checkout refuses outputs of stages that never ran (dvc.lock has no hash for them): here
-    # those of the per-task pipelines, which share this DVC project. It applies everything else.
-    if out.returncode:
-        text = out.stdout + out.stderr
-        failed = text.split("Checkout failed for following targets:", 1)[1].split("Is your cache", 1)[0].split()
-        assert failed and all(re.match(r"(data|reports)/(pick_place|language)/", f) for f in failed), text[-3000:]
+    # exits 0: the per-task pipelines' never-run outputs are in their own DVC projects, not this one's
+    _dvc(repo, "exp", "apply", name)
     applied = yaml.safe_load((repo / "params.yaml").read_text())
     assert applied["train"]["seed"] == 2 and applied["pipeline"]["policies"] == ["flow"]
     metrics = json.loads((repo / "reports" / "eval" / "flow" / "metrics.json").read_text())
