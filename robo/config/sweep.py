@@ -1,8 +1,9 @@
 """`robo <stage> -m ...`: expand a Hydra sweep and run each job as its own `robo` process.
 
-The jobs go through Hydra's launcher, so `hydra/launcher=submitit_slurm` (from
-hydra-submitit-launcher, the `slurm` extra) sends the same sweep to a cluster. Every job of one
-sweep carries the same ROBO_GROUP, which becomes the `robo.group` tag of its MLflow run.
+The jobs go through Hydra's launcher, so `hydra/launcher=slurm` (conf/hydra/launcher/slurm.yaml,
+over hydra-submitit-launcher, the `slurm` extra) sends the same sweep to a cluster. Every job of one
+sweep carries the same ROBO_GROUP, which becomes the `robo.group` tag of its MLflow run. Each job's
+output goes to <sweep dir>/job-NNNN.log, whatever launcher ran it, and a failed job's error names it.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -54,7 +56,8 @@ class _Job:
         from hydra.core.hydra_config import HydraConfig
 
         hc = HydraConfig.get()
-        overrides = list(hc.overrides.task)
+        job = list(hc.overrides.task)
+        overrides = list(job)
         # Jobs must not overwrite each other's outputs: each writes beside the usual path,
         # e.g. data/checkpoints/diffusion@train.seed=1.
         tag = ",".join(o.replace("/", "-").replace("'", "").replace('"', "") for o in overrides)
@@ -64,16 +67,55 @@ class _Job:
                 overrides.append(f"paths.{key}='{path}@{tag}'")  # quoted: the tag has , and =
         env = {**os.environ, "ROBO_GROUP": self.group}
         cmd = job_command(self.stage, overrides, self.quiet, self.params)
-        proc = subprocess.Popen(cmd, cwd=self.root, env=env)
-        console.print(f"job pid {proc.pid}: robo {self.stage} {' '.join(overrides)}", markup=False)
-        code = proc.wait()
+        status = Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json"
+        log = status.with_suffix(".log")
+        log.parent.mkdir(parents=True, exist_ok=True)
+        proc = subprocess.Popen(cmd, cwd=self.root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, errors="replace")
+        console.print(f"job pid {proc.pid}: robo {self.stage} {' '.join(overrides)}", markup=False,
+                      soft_wrap=True)  # one line, even in a log 80 columns wide
+        # A log written as the job goes (not atomically: `tail -f` it), and still echoed, so
+        # the terminal or submitit's own log shows the job as before.
+        with log.open("w") as out:
+            lock = threading.Lock()
+            tees = [threading.Thread(target=_tee, args=(pipe, echo, out, lock))
+                    for pipe, echo in ((proc.stdout, sys.stdout), (proc.stderr, sys.stderr))]
+            for t in tees:
+                t.start()
+            code = proc.wait()
+            for t in tees:
+                t.join()
         # The exit code goes to a file in the sweep folder (shared storage on a cluster), so the
         # sweeping process can report failed jobs whatever launcher ran them.
         from robo import atomic
 
-        status = Path(hc.sweep.dir) / f"job-{hc.job.num:04d}.json"
-        atomic.write_json(status, {"overrides": overrides, "exit_code": code})
+        atomic.write_json(status, {"job": job, "overrides": overrides, "exit_code": code,
+                                   "log": str(log), "launcher_log": _launcher_log()})
         return code
+
+
+def _tee(pipe, echo, out, lock: threading.Lock) -> None:
+    for line in pipe:
+        with lock:
+            out.write(line)
+            out.flush()
+        echo.write(line)
+        echo.flush()
+
+
+def _launcher_log() -> str | None:
+    """submitit's own stderr file of this job, when submitit runs it (None otherwise)."""
+    submitit = sys.modules.get("submitit")  # imported by its worker; not a dependency of robo
+    try:
+        return str(submitit.JobEnvironment().paths.stderr) if submitit else None
+    except RuntimeError:  # submitit imported, but this is no submitit job
+        return None
+
+
+def _shown(path: str) -> str:
+    """`path` relative to the working folder when inside it: what a user types next."""
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
 
 
 def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
@@ -103,23 +145,32 @@ def multirun(stage: str, overrides: list[str], root: Path, quiet: bool = False,
         *overrides,
         f"hydra.sweep.dir={sweep_dir}",
         "hydra.job.chdir=false",
+        f"hydra.job.name=robo-{stage}",  # the name squeue shows for a SLURM job
     ]
     argv = sys.argv
     sys.argv = ["robo", *hydra_args]
+    code = 0
     try:
         main = hydra.main(config_path=str(root / "conf"), config_name="config", version_base=None)
         main(task)()
-    except SystemExit as exc:  # hydra reports job failures itself and exits
-        return int(exc.code or 0)
+    except SystemExit as exc:  # hydra reports its own errors (and a launcher's) and exits
+        code = int(exc.code or 0)
     finally:
         sys.argv = argv
         from hydra.core.global_hydra import GlobalHydra
 
         GlobalHydra.instance().clear()
-    results = [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("job-*.json"))]
-    failed = [r for r in results if r["exit_code"] != 0]
-    if len(results) < len(jobs) or failed:
-        bad = "; ".join(" ".join(r["overrides"]) for r in failed) or "jobs did not report"
-        raise RoboError(f"sweep {group}: {len(failed)} of {len(jobs)} job(s) failed ({bad})")
+    results = {int(p.stem[4:]): json.loads(p.read_text()) for p in sweep_dir.glob("job-*.json")}
+    if code and not results:
+        return code  # nothing ran: hydra's message is the story
+    failed = [f"{' '.join(r['job'])}: log {_shown(r['log'])}"
+              + (f", submitit log {_shown(r['launcher_log'])}" if r.get("launcher_log") else "")
+              for _, r in sorted(results.items()) if r["exit_code"] != 0]
+    failed += [f"{' '.join(job)}: did not report, see {_shown(str(sweep_dir))}"
+               for n, job in enumerate(jobs) if n not in results]
+    if failed:
+        raise RoboError(f"sweep {group}: {len(failed)} of {len(jobs)} job(s) failed ({'; '.join(failed)})")
+    if code:
+        return code
     console.print(f"sweep {group}: {len(jobs)} job(s) succeeded")
     return 0

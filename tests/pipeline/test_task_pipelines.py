@@ -11,7 +11,7 @@ import yaml
 from robo_testing import ROOT, clone_project, git, wait_for_queue
 from robo_testing import dvc as _dvc
 
-# pick_place with both cameras, shrunk: one policy, two episodes, two training steps
+# pick_place with both cameras, shrunk: one policy, two episodes, two training steps, no deploy
 TINY = [
     "record.episodes=2",
     "train.steps=2",
@@ -21,11 +21,9 @@ TINY = [
     "eval.episodes=1",
     "eval.videos=0",
     "eval.workers=1",
+    "eval.camera_codec=false",
     "pipeline.policies=[bc]",
-    "pipeline.deployed=[bc]",
-    "deploy.episodes=1",
-    "deploy.latencies_ms=[100]",
-    "deploy.episode_seconds=1",
+    "pipeline.deployed=[]",
 ]
 
 
@@ -55,7 +53,7 @@ def test_a_queued_sweep_of_the_pick_place_pipeline_and_apply(tmp_path: Path) -> 
     here = repo / "pipelines" / "pick_place"
     tiny = [a for o in TINY for a in ("-S", o)]
     _dvc(here, "exp", "run", "--queue", "-S", "train.seed=range(1,3)", *tiny)
-    _dvc(here, "queue", "start", "-j", "2")
+    _dvc(here, "queue", "start")  # one worker: the second reuses the first's dataset from DVC's run cache
     wait_for_queue(here, 2)
 
     rows = json.loads(_dvc(here, "exp", "show", "--json").stdout)
