@@ -26,8 +26,9 @@ def test_submitit_local_sweep_runs_real_jobs_with_separate_outputs_and_one_group
     # submitit's own job folders, one per job, inside the sweep's folder, each with its logs
     folders = [f for f in (sweep / ".submitit").iterdir() if f.name.isdigit()]
     assert len(folders) == 2, folders
-    echoed = sorted((f / f"{f.name}_0_log.err").read_text() for f in folders)
-    assert "robo calibrate robot.id=arm_a" in echoed[0] and "robo calibrate robot.id=arm_b" in echoed[1]
+    echoed = [(f / f"{f.name}_0_log.err").read_text() for f in folders]
+    ran = sorted(rid for text in echoed for rid in re.findall(r"robo calibrate robot\.id=(\w+) ", text))
+    assert ran == ["arm_a", "arm_b"], echoed  # one job each (the order of their pids is not theirs)
     assert all((f / f"{f.name}_0_log.out").is_file() for f in folders)
     pids = {re.search(r"job pid (\d+)", text).group(1) for text in echoed}
     assert len(pids) == 2  # one robo process per job

@@ -112,7 +112,6 @@ def _rendered_plots(page: Path, profile: Path) -> int:
                           f"--user-data-dir={profile}", "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
                           "--virtual-time-budget=15000", "--dump-dom", page.as_uri()],
                          capture_output=True, text=True, timeout=120)
-    # the per-task pipelines' plots (not run here) get empty 0x0 frames
     return len(re.findall(r'<canvas width="[1-9]\d*" height="[1-9]\d*" class="marks"', out.stdout))
 
 

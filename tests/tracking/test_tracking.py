@@ -76,6 +76,8 @@ def test_dvc_experiment_runs_log_to_the_real_project_and_group_by_baseline(tmp_p
     """A queued experiment runs in a temporary copy; DVC_ROOT names the project that owns it."""
     real, copy = tmp_path / "real", tmp_path / "real" / ".dvc" / "tmp" / "exps" / "x1"
     (real / ".dvc").mkdir(parents=True)
+    (real / "conf").mkdir()
+    (real / "conf" / "config.yaml").write_text("{}\n")
     copy.mkdir(parents=True)
     monkeypatch.delenv("ROBO_GROUP", raising=False)
     monkeypatch.setenv("DVC_STAGE", "train@bc")
@@ -85,6 +87,11 @@ def test_dvc_experiment_runs_log_to_the_real_project_and_group_by_baseline(tmp_p
     assert tracking.run_group() == "dvc-exp-0123456789ab"
     monkeypatch.setenv("ROBO_GROUP", "mine")
     assert tracking.run_group() == "mine"
+    # a per-task pipeline is a DVC project inside the robo project: the robo project's store
+    task = real / "pipelines" / "pick_place"
+    (task / ".dvc").mkdir(parents=True)
+    monkeypatch.setenv("DVC_ROOT", str(task))
+    assert tracking.store_root(copy) == real
     monkeypatch.setenv("DVC_ROOT", str(tmp_path / "not-a-dvc-project"))
     assert tracking.store_root(copy) == copy
 
