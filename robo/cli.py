@@ -194,6 +194,38 @@ def pipeline_command(
         _fail(exc)
 
 
+@app.command("lineage")
+def lineage_command(
+    path: Path = typer.Argument(..., help="An artefact DVC tracks, e.g. reports/eval/diffusion/metrics.json."),
+    overrides: Optional[list[str]] = typer.Argument(None, help="Tracking overrides, e.g. tracking=server "
+                                                    "tracking.uri=http://host:5000", show_default=False),
+    as_json: bool = typer.Option(False, "--json", help="Print the chain as JSON."),
+) -> None:
+    """Print the chain that produced an artefact: its stage, the checkpoint, the dataset, ... back to
+    calibration, from the committed dvc.lock and each step's MLflow run (matched by DVC hashes)."""
+    import json as _json
+
+    from robo import lineage, tracking
+    from robo.config.compose import compose
+    from robo.project import find_root
+
+    try:
+        target = path.resolve()
+        root = find_root()
+        cfg = compose(list(overrides or []), root)
+        uri = cfg.tracking.uri or tracking.store_uri(root)
+        runs = lineage.mlflow_runs(uri, cfg.tracking.experiment) if cfg.tracking.enabled else []
+        chain = lineage.trace(root, target, runs)
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+        _fail(exc)
+    if as_json:
+        sys.stdout.write(_json.dumps([vars(step) for step in chain], indent=1) + "\n")
+        return
+    lineage.show(chain, uri)
+
+
 def main() -> None:
     app()
 

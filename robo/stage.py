@@ -28,6 +28,7 @@ class Stage:
     help: str
     params: list[str] = field(default_factory=list)  # config nodes it reads (its DVC params)
     outputs: list[str] = field(default_factory=list)  # paths.* it writes (a sweep job gets its own)
+    inputs: list[str] = field(default_factory=list)  # paths.* it reads (their hashes go to its run)
     config: type | None = None  # schema of the node named after the stage, if it has one
     # sub-commands: `robo deploy serve ...` is `robo deploy deploy.action=serve ...`
     actions: tuple[str, ...] = ()
@@ -58,7 +59,7 @@ class Stage:
             raise RuntimeError(f"stages/{self.name}.py decorates no run function with @stage.run")
         view = self.view(cfg)
         start = time.perf_counter()
-        with tracking.stage_run(self.name, cfg, list(self.params), root):
+        with tracking.stage_run(self.name, cfg, list(self.params), root, self.inputs, self.outputs):
             figures = dict(self.fn(view) or {})
             figures.setdefault("wall_s", round(time.perf_counter() - start, 3))
             tracking.log_metrics(figures)

@@ -13,7 +13,7 @@ import contextlib
 import hashlib
 import os
 import subprocess
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,8 +117,10 @@ def flatten(cfg: Mapping[str, Any] | DictConfig, prefix: str = "") -> dict[str, 
 
 
 @contextlib.contextmanager
-def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Iterator[Any]:
-    """Open one MLflow run for a stage; mark it FAILED when the body raises."""
+def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path, inputs: Sequence[str] = (),
+              outputs: Sequence[str] = ()) -> Iterator[Any]:
+    """Open one MLflow run for a stage; mark it FAILED when the body raises. The run's tags carry
+    the DVC hashes of the `paths.*` it reads (at the start) and writes (at the end): lineage."""
     global _run
     tcfg = cfg.tracking
     # Under DDP every rank runs the stage; only the global rank 0 reports.
@@ -159,6 +161,7 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
     group = run_group()
     if group:
         tags["robo.group"] = group
+    tags.update(_hash_tags("in", cfg, inputs))
     name = os.environ.get("DVC_STAGE") or stage
     try:
         run = _retry(lambda: mlflow.start_run(run_name=name, tags=tags))
@@ -171,6 +174,7 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
     try:  # a stage that raises is marked FAILED
         log_params(flatten(used))
         yield run
+        set_tags(_hash_tags("out", cfg, outputs))
         status = "FINISHED"
     finally:
         _run = None
@@ -179,6 +183,20 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path) -> Ite
         except TrackingFailed as exc:
             if status == "FINISHED":
                 _give_up(exc)
+
+
+def _hash_tags(kind: str, cfg: DictConfig, keys: Sequence[str]) -> dict[str, str]:
+    """robo.<kind>.<key>: DVC's hash of paths.<key> (and robo.<kind>.<key>/<entry> of each entry
+    of a folder, which dvc.yaml may track one by one); robo.<kind>.<key>.path: the path."""
+    from robo.lineage import content_hashes
+
+    tags = {}
+    for key in keys:
+        path = str(cfg.paths[key])
+        for entry, value in content_hashes(path).items():
+            tags[f"robo.{kind}.{key}" + (f"/{entry}" if entry else "")] = value
+        tags[f"robo.{kind}.{key}.path"] = path
+    return tags
 
 
 class TrackingFailed(Exception):

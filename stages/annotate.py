@@ -13,6 +13,7 @@ stage = Stage(
     help="Set episode tasks (recorded / file / template) into a new dataset version.",
     params=["annotate"],
     outputs=["annotated_dataset"],
+    inputs=["raw_dataset"],
     config=AnnotateConfig,
 )
 

@@ -17,6 +17,7 @@ stage = Stage(
     help="Serve a checkpoint (serve), drive the robot from it asynchronously (run), or measure both (bench).",
     params=["deploy", "env", "robot"],
     outputs=["deployment"],
+    inputs=["checkpoint", "calibration"],
     config=DeployConfig,
     actions=("serve", "run", "bench"),
 )

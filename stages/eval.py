@@ -15,6 +15,7 @@ stage = Stage(
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
     params=["eval", "env", "robot"],
     outputs=["evaluation"],
+    inputs=["checkpoint", "dataset", "calibration"],
     config=EvalConfig,
 )
 

@@ -15,6 +15,7 @@ stage = Stage(
           "records N episodes; with record.resume=true it appends N MORE to the existing dataset."),
     params=["env", "robot", "teleop", "record"],
     outputs=["raw_dataset"],
+    inputs=["calibration"],
     config=RecordConfig,
 )
 

@@ -13,6 +13,7 @@ stage = Stage(
     help="Compare evaluated policies: markdown table, metrics JSON and a bar chart.",
     params=["pipeline", "report"],
     outputs=["report"],
+    inputs=["evaluations"],
     config=ReportConfig,
 )
 

@@ -13,6 +13,7 @@ stage = Stage(
     help="Recompute dataset statistics into the final dataset version (paths.dataset).",
     params=["stats"],
     outputs=["dataset"],
+    inputs=["annotated_dataset"],
     config=StatsConfig,
 )
 

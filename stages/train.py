@@ -14,6 +14,7 @@ stage = Stage(
     help="Train a policy (bc, act, diffusion, flow) on the dataset; writes a checkpoint folder.",
     params=["policy", "train"],
     outputs=["checkpoint", "training"],
+    inputs=["dataset"],
     config=TrainConfig,
 )
 

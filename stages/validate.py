@@ -14,6 +14,7 @@ stage = Stage(
     help="Check a LeRobot v3.0 dataset (read-only); JSON report at paths.validation.",
     params=["validate", "env"],
     outputs=["validation"],
+    inputs=["raw_dataset", "calibration"],
     config=ValidateConfig,
 )
 

@@ -99,6 +99,25 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     assert len(short.stdout.splitlines()[0].split()) <= 1 + 2 * len(POLICIES)  # a short table
 
 
+
+def test_lineage_links_an_evaluation_to_its_checkpoint_and_dataset(repo: Path) -> None:
+    """`robo lineage` walks dvc.lock back from an eval and finds each step's MLflow run by DVC hashes."""
+    out = robo("lineage", "reports/eval/diffusion/metrics.json", "--json", cwd=repo)
+    assert out.returncode == 0, out.stderr
+    chain = {step["stage"]: step for step in json.loads(out.stdout)}
+    assert next(iter(chain)) == "eval@diffusion"
+    assert set(chain) == {"eval@diffusion", "train@diffusion", "stats", "annotate", "validate", "record", "calibrate"}
+    assert all(step["run"] for step in chain.values()), {k: bool(v["run"]) for k, v in chain.items()}
+    lock = yaml.safe_load((repo / "dvc.lock").read_text())["stages"]
+    dataset = next(o["md5"] for o in lock["stats"]["outs"] if o["path"] == "data/dataset")
+    checkpoint = next(o["md5"] for o in lock["train@diffusion"]["outs"] if o["path"] == "data/checkpoints/diffusion")
+    train, ev = chain["train@diffusion"]["run"]["tags"], chain["eval@diffusion"]["run"]["tags"]
+    assert train["robo.in.dataset"] == dataset and train["robo.out.checkpoint"] == checkpoint
+    assert ev["robo.in.checkpoint"] == checkpoint and ev["robo.in.dataset"] == dataset
+    assert chain["eval@diffusion"]["parents"] == ["calibrate", "stats", "train@diffusion"]
+    shown = robo("lineage", "reports/eval/diffusion", cwd=repo).stdout
+    assert "train@diffusion" in shown and "no MLflow run" not in shown, shown
+
 def _rendered_plots(page: Path, profile: Path) -> int:
     """Non-empty canvases vega drew in `page`, opened by headless Chromium with every network request sent to
     a closed port (only file:// loads)."""

@@ -69,7 +69,8 @@ def test_language_pipeline_compares_vla_with_its_controls() -> None:
 # Code that cannot change what a stage computes: output formatting, tracking, errors, writer locks,
 # finding the project, composing and checking the config (its values are DVC params already).
 NOT_RESULTS = {"robo/console.py", "robo/tracking.py", "robo/errors.py", "robo/project.py", "robo/registry.py",
-               "robo/lock.py", "robo/stage.py", "robo/config", "robo/__init__.py", "robo/cli.py", "robo/__main__.py"}
+               "robo/lock.py", "robo/stage.py", "robo/config", "robo/lineage.py", "robo/__init__.py", "robo/cli.py",
+               "robo/__main__.py"}
 
 
 PLUGIN_PACKAGES = {"robo.env", "robo.robot", "robo.teleop", "robo.policy"}
@@ -147,3 +148,22 @@ def test_each_stage_declares_the_paths_its_dvc_outputs_are() -> None:
                 for ref in re.findall(r"\$\{paths\.(\w+)\}", path):
                     written.add(by_source.get(ref, ref))
         assert written == set(stages()[name].outputs), (name, written, stages()[name].outputs)
+
+
+# deps that only order the DAG: annotate runs after validate passes, and does not read its report
+ORDER_ONLY = {("annotate", "validation")}
+
+
+def test_each_stage_declares_the_paths_its_dvc_deps_are() -> None:
+    """A stage's run records the hashes of the paths it declares it reads (lineage): they must be
+    the paths dvc.yaml tracks as its data dependencies."""
+    from stages import stages
+
+    for name, spec in _stages().items():
+        body = spec.get("do", spec)
+        overrides = dict(re.findall(r"paths\.(\w+)=\$\{paths\.(\w+)\}", body["cmd"]))
+        by_source = {src: key for key, src in overrides.items()}
+        refs = [ref for dep in body.get("deps", []) for ref in re.findall(r"\$\{paths\.(\w+)\}", dep)]
+        read = {by_source.get(ref, ref) for ref in refs}
+        read -= {key for stage, key in ORDER_ONLY if stage == name}
+        assert read == set(stages()[name].inputs), (name, read, stages()[name].inputs)
