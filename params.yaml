@@ -133,6 +133,17 @@ record:
   realtime: false
   video_codec: h264
   max_file_mb: 0.5
+import:
+  source: null
+  layout: auto
+  fps: null
+  task: null
+  state_keys: null
+  cameras: null
+  robot_type: null
+  overwrite: false
+  video_codec: h264
+  max_file_mb: 0.5
 validate:
   dataset: data/raw
   check_videos: true

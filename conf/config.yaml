@@ -12,6 +12,7 @@ defaults:
   - pipeline: default
   - calibrate: default
   - record: default
+  - import: default
   - validate: default
   - annotate: default
   - stats: default

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Install robo into ./.venv with a CPU build of PyTorch.
 #   bash scripts/setup.sh        runtime only
-#   bash scripts/setup.sh dev    plus the test tools and the slurm extra (the sweep tests use submitit)
+#   bash scripts/setup.sh dev    plus the test tools and the slurm and hdf5 extras (the sweep and import tests use them)
 # TORCH_SPEC overrides the torch requirement (default torch==2.13.0, whose CPU wheel this
 # machine's pip finds locally; elsewhere point pip at PyTorch's CPU wheel index or pick your CUDA build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 extra=${1:+[$1]}
 if [ "${1:-}" = dev ]; then
-  extra="[dev,slurm]"  # tests/config/test_submitit.py runs sweeps through hydra-submitit-launcher
+  extra="[dev,slurm,hdf5]"  # test_submitit.py sweeps through hydra-submitit-launcher; the importer tests use h5py
 fi
 # MuJoCo renders offscreen through EGL (Mesa's software rasteriser when there is no GPU).
 if ! ldconfig -p 2>/dev/null | grep -q "libEGL_mesa.so.0"; then

@@ -1,4 +1,4 @@
-"""Schemas of the `record`, `validate`, `annotate` and `stats` nodes (light: no pyarrow import)."""
+"""Schemas of the `record`, `import`, `validate`, `annotate` and `stats` nodes (light: no pyarrow import)."""
 
 from __future__ import annotations
 
@@ -21,6 +21,37 @@ class RecordConfig(Schema):
                              choices=("h264", "libx264", "libsvtav1"))
     max_file_mb: float = param("data and video files grow to at most this while recording, so saving an "
                                "episode costs the same however long the recording", min=0.1)
+
+
+@dataclass
+class ImportConfig(Schema):
+    source: Optional[str] = param("the file or folder to import: a LeRobot v2.1 dataset folder, an ALOHA HDF5 "
+                                  "file or folder of episode_*.hdf5, a robomimic HDF5 file (required)")
+    layout: str = param("auto (detected from the source) | lerobot_v21 | aloha_hdf5 | robomimic_hdf5")
+    fps: Optional[int] = param("frames per second of an HDF5 source (they store none); null: the layout's "
+                               "(ALOHA 50, robomimic env_args control_freq or 20). A v2.1 folder keeps its own",
+                               min=1)
+    task: Optional[str] = param("the task of every episode whose source names none (v2.1 folders and robomimic "
+                                "ep_meta lang name theirs); null: ALOHA the folder's name, robomimic env_args env_name")
+    state_keys: Optional[list[str]] = param("HDF5 observation keys concatenated, in this order, into "
+                                            "observation.state; null: ALOHA [qpos], robomimic every low-dim obs "
+                                            "key in alphabetical order")
+    cameras: Optional[dict[str, str]] = param("cameras to import, {source name: camera name} "
+                                              "(observation.images.<camera name>); null: all, names kept")
+    robot_type: Optional[str] = param("info.json robot_type; null: the source's (v2.1), aloha, or the "
+                                      "robomimic env_args robot")
+    overwrite: bool = param("replace an existing dataset at paths.raw_dataset (swapped in only once the import "
+                            "succeeded)")
+    video_codec: str = param("camera videos: h264, or libsvtav1 (AV1, LeRobot's default)",
+                             choices=("h264", "libx264", "libsvtav1"))
+    max_file_mb: float = param("data and video files grow to at most this; robo stats compacts them", min=0.1)
+
+    def check(self) -> None:
+        from robo.dataset.importers import LAYOUTS
+        from robo.registry import suggest
+
+        if self.layout != "auto" and self.layout not in LAYOUTS:
+            raise Invalid("layout", f"unknown layout {self.layout!r}{suggest(self.layout, ('auto', *LAYOUTS))}")
 
 
 @dataclass

@@ -66,8 +66,8 @@ def test_a_yaml_that_leaves_a_field_out_fails_naming_it(tmp_path):
 
 
 def test_each_stage_schema_is_its_own_node():
-    assert set(stage_schemas()) == {"annotate", "calibrate", "deploy", "eval", "record", "report", "stats", "train",
-                                    "validate"}
+    assert set(stage_schemas()) == {"annotate", "calibrate", "deploy", "eval", "import", "record", "report", "stats",
+                                    "train", "validate"}
     assert set(KINDS) == {"env", "robot", "teleop", "policy"}
 
 
@@ -150,7 +150,7 @@ def test_readme_stage_table_matches_the_stages():
 
 
 def test_library_entries_are_named_after_their_verb():
-    """Each stage's run() calls a library function named after the verb (eval: evaluate)."""
+    """Each stage's run() calls a library function named after the verb (eval: evaluate, import: import_dataset)."""
     import inspect
 
     from stages import stages
@@ -158,7 +158,7 @@ def test_library_entries_are_named_after_their_verb():
     for name, stage in stages().items():
         source = inspect.getsource(stage.fn)
         # a stage with actions (deploy serve | run | bench) has one entry per action
-        for verb in stage.actions or [{"eval": "evaluate"}.get(name, name)]:
+        for verb in stage.actions or [{"eval": "evaluate", "import": "import_dataset"}.get(name, name)]:
             assert f"import {verb}" in source or f" {verb}(" in source, (name, verb)
 
 
