@@ -148,6 +148,7 @@ stages:
       - stages/report.py
       - robo/atomic.py
       - robo/eval
+      - robo/view
     params:
       - pipeline
       - report
@@ -155,6 +156,9 @@ stages:
       - ${paths.report}/report.md:
           cache: false
       - ${paths.report}/success.png:
+          cache: false
+      # robo view's page per policy (its metrics, overlay, rollout videos linked in place)
+      - ${paths.report}/view:
           cache: false
     metrics:
       - ${paths.report}/metrics.json:

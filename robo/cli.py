@@ -226,6 +226,28 @@ def lineage_command(
     lineage.show(chain, uri)
 
 
+@app.command("view")
+def view_command(
+    path: Path = typer.Argument(..., help="A LeRobot v3.0 dataset folder or an evaluation folder (robo eval's)."),
+    output: Optional[Path] = typer.Option(None, "--output", "-o", help="The .html file to write (default: "
+                                          ".robo/views/<path>.html in the project, beside PATH outside one)."),
+    episodes: int = typer.Option(50, "--episodes", help="Dataset pages: how many episodes get videos and plots."),
+    validation: Optional[Path] = typer.Option(None, "--validation", help="Dataset pages: the robo validate report "
+                                              "to show (default: the project's that names this dataset)."),
+) -> None:
+    """Write one static HTML page for a dataset (episodes, videos, state and action plots, tasks,
+    validation) or an evaluation (metrics, overlay, rollout videos); it opens from file://, offline."""
+    from robo.view import view
+
+    try:
+        out = view(path, output, episodes, validation)
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+        _fail(exc)
+    console.print(f"wrote {out}\nopen {out.resolve().as_uri()}")
+
+
 def main() -> None:
     app()
 

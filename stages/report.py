@@ -1,8 +1,8 @@
 """robo report pipeline.policies=[bc,diffusion]
 
 Collects the eval metrics of each policy of pipeline.policies into a markdown table (policy,
-success with its 95% interval, collisions, latency), a JSON metrics file for `dvc metrics show`
-and a bar chart PNG.
+success with its 95% interval, collisions, latency), a JSON metrics file for `dvc metrics show`,
+a bar chart PNG and, in view/, `robo view`'s page of each policy's evaluation (linked from the table).
 """
 
 from robo.eval.config import ReportConfig
@@ -10,7 +10,7 @@ from robo.stage import Stage
 
 stage = Stage(
     name="report",
-    help="Compare evaluated policies: markdown table, metrics JSON and a bar chart.",
+    help="Compare evaluated policies: markdown table, metrics JSON, a bar chart and a page per evaluation.",
     params=["pipeline", "report"],
     outputs=["report"],
     inputs=["evaluations"],

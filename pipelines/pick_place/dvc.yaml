@@ -130,6 +130,7 @@ stages:
     - ../../stages/report.py
     - ../../robo/atomic.py
     - ../../robo/eval
+    - ../../robo/view
     metrics:
     - ../../${paths.report}/metrics.json:
         cache: false
@@ -137,6 +138,8 @@ stages:
     - ../../${paths.report}/report.md:
         cache: false
     - ../../${paths.report}/success.png:
+        cache: false
+    - ../../${paths.report}/view:
         cache: false
     params:
     - pipeline

@@ -69,6 +69,30 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+VIEW = "view"  # the report's folder of evaluation pages, beside report.md
+
+
+def eval_pages(evaluations: Path, policies: list[str], folder: Path) -> list[str]:
+    """`robo view`'s page of each policy's evaluation, as `folder/<policy>.html`. The pages link
+    the rollouts in place (relative paths), so they are a few kB each. The folder is filled aside
+    and swapped in: no page of a policy dropped from the list lingers."""
+    import os
+    import shutil
+
+    from robo.view.evaluation import eval_page
+
+    tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    try:
+        for policy in policies:
+            atomic.write_text(tmp / f"{policy}.html", eval_page(evaluations / policy, folder))
+        atomic.replace_dir(tmp, folder)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return list(policies)
+
+
 def report(evaluations: str | Path, policies: list[str], out: str | Path, options: ReportConfig) -> dict[str, Any]:
     """`robo report`: the eval metrics of `policies` (folders under `evaluations`) side by side in `out`."""
     root, out = Path(evaluations), Path(out)
@@ -80,7 +104,10 @@ def report(evaluations: str | Path, policies: list[str], out: str | Path, option
         rows.append(_row(str(policy), json.loads(path.read_text())))
     out.mkdir(parents=True, exist_ok=True)
     episodes = rows[0]["episodes"] if rows else 0
-    text = f"# {options.title}\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
+    pages = eval_pages(root, [r["policy"] for r in rows], out / VIEW)
+    links = " · ".join(f"[{p}]({VIEW}/{p}.html)" for p in pages)
+    text = (f"# {options.title}\n\n{episodes} evaluation episodes per policy.\n\n" + markdown(rows)
+            + f"\nEach policy's page (metrics, overlay, rollout videos; open it in a browser): {links}\n")
     atomic.write_text(out / "report.md", text)
     # the headline figures only (a few columns in `dvc metrics show`); every figure stays in
     # evaluations/<policy>/metrics.json
