@@ -153,12 +153,15 @@ def mlflow_runs(uri: str, experiment: str) -> list[dict[str, Any]]:
 
 def show(chain: list[Step], uri: str) -> None:
     """The chain as a tree: each step's outputs and hashes, and the run that wrote them."""
+    import sys
+
+    from rich.console import Console
+    from rich.markup import escape
     from rich.tree import Tree as RichTree
 
-    from robo.console import console
-
+    console = Console(file=sys.stdout, highlight=False)  # the command's result, not a status line
     steps = {s.stage: s for s in chain}
-    top = RichTree(f"[bold]{chain[0].stage}[/] and what it read (runs from {uri})")
+    top = RichTree(f"[bold]{escape(chain[0].stage)}[/] and what it read (runs from {escape(uri)})")
 
     def add(node, step: Step, seen: set[str]) -> None:
         run = step.run
@@ -171,11 +174,11 @@ def show(chain: list[Step], uri: str) -> None:
             when = f"run {run['run_id'][:12]} {start} commit {commit}"
         else:
             when = "[yellow]no MLflow run with these outputs in this store[/]"
-        outs = ", ".join(f"{p} {h[:12]}" for p, h in sorted(step.outs.items()))
-        branch = node.add(f"[bold]{step.stage}[/]  {when}\n[dim]{outs}[/]")
+        outs = escape(", ".join(f"{p} {h[:12]}" for p, h in sorted(step.outs.items())))
+        branch = node.add(f"[bold]{escape(step.stage)}[/]  {when}\n[dim]{outs}[/]")
         for parent in step.parents:
             if parent in seen:
-                branch.add(f"[dim]{parent} (above)[/]")
+                branch.add(f"[dim]{escape(parent)} (above)[/]")
                 continue
             seen.add(parent)
             add(branch, steps[parent], seen)
