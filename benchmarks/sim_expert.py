@@ -1,7 +1,8 @@
 """Scripted experts: success rate over seeded episodes (no cameras), obstacle's left/right split,
 pick_place_multi's episodes that moved the named cube to the named pad (`realised`).
 
-    .venv/bin/python benchmarks/sim_expert.py [--episodes 100]
+    .venv/bin/python benchmarks/sim_expert.py [--episodes 100] [--env obstacle pick_place ...]
+    .venv-aloha/bin/python benchmarks/sim_expert.py --env aloha_transfer_cube   # outside tasks: their venv
 
 Seeds are the ones `robo record` uses with record.seed=0 (episode k, first take); the sides are
 the recorder's balanced assignment. Acceptance: >= 95% success for each task, split 40-60%.
@@ -29,9 +30,10 @@ def main() -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--env", nargs="+", default=["obstacle", "pick_place", "pick_place_multi"])
     args = ap.parse_args()
-    for cfg in (preset("env", "obstacle"), preset("env", "pick_place", cameras=[]),
-                preset("env", "pick_place_multi", cameras=[])):
+    for name in args.env:
+        cfg = preset("env", name, cameras=[])
         env = make_env(cfg)
         teleop = ScriptedTeleop(None, env, seed=0)
         ok, sides, frames, collisions, followed = 0, [], 0, 0, 0

@@ -79,6 +79,15 @@ def git(repo: Path, *args: str) -> subprocess.CompletedProcess:
                           text=True)
 
 
+def _pipeline_outputs(folder: str, names: list[str]) -> set[str]:
+    here = Path(folder)
+    if here.parent == ROOT / "pipelines":
+        return {n for n in names if n == "data"}
+    if here.name == ".dvc":
+        return {n for n in names if n in ("cache", "tmp")}
+    return set()
+
+
 def copy_project(dest: Path) -> Path:
     """conf/, params.yaml, dvc.yaml and pipelines/ of this project in a fresh folder: enough for
     stages run through the CLI (DVC workflows use clone_project)."""
@@ -88,7 +97,8 @@ def copy_project(dest: Path) -> Path:
         if (ROOT / name).exists():
             shutil.copy(ROOT / name, dest / name)
     if (ROOT / "pipelines").is_dir():
-        shutil.copytree(ROOT / "pipelines", dest / "pipelines")
+        # not what a pipeline has produced here (its data/, its DVC cache): only what git holds
+        shutil.copytree(ROOT / "pipelines", dest / "pipelines", ignore=_pipeline_outputs)
     return dest
 
 

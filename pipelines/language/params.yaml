@@ -204,6 +204,7 @@ eval:
   videos: 3
   n_action_steps: null
   temporal_ensemble: null
+  num_inference_steps: null
   instructions: both
   ablations:
   - blank

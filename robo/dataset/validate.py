@@ -120,6 +120,8 @@ def validate_dataset(root, check_videos: bool = True, calibration: dict | None =
         rep.skip("videos", "no video features")
     if calibration is None:
         rep.skip("calibration", "no calibration given")
+    elif not calibration:
+        rep.skip("calibration", "the calibration lists no motors (robot=direct: the task's own actuators)")
     _check_stats(rep, root, features, episodes, data_stats, stats_rtol)
     return rep.to_dict(episodes=len(episodes), frames=int(sum(e["length"] for e in episodes)))
 
@@ -167,7 +169,7 @@ def _check_data(rep, root, info, episodes, tasks, tol, calibration) -> dict:
     mins: dict[str, np.ndarray] = {}
     maxs: dict[str, np.ndarray] = {}
     limits = _limit_columns(features, calibration) if calibration else {}
-    if calibration is not None and not limits:
+    if calibration and not limits:
         rep.warn("calibration", "no action/observation.state names match the calibrated motors")
     for rel, eps in by_file.items():
         path = root / rel
@@ -447,6 +449,8 @@ def _motor_specs(env: TaskConfig | None) -> dict | None:
         return None
     task = make_env(env)
     try:
+        if not getattr(task, "servo_bus", True):
+            return {}  # robot=direct: the task's own actuators, no motors (its calibration lists none)
         return {s.name: (s.mid, s.ticks_per_unit) for s in motor_specs(task)}
     finally:
         task.close()

@@ -23,6 +23,7 @@ class MujocoTask(gym.Env):
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"]}
     joints: tuple[str, ...] = ()
     robot_type: str = "sim"
+    servo_bus: bool = True  # robot=sim can drive it through a simulated motor bus
 
     def __init__(self, cfg: Any, fast_visual: bool = True):
         # the schema dataclass, not an OmegaConf node: attribute access on a node costs ~20 us,
@@ -157,6 +158,10 @@ class MujocoTask(gym.Env):
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos[self.qpos_adr].copy()
+
+    def hold_action(self) -> np.ndarray:
+        """The action that holds the arm where it is (robot=direct reads it)."""
+        return self.joint_positions().astype(np.float32)
 
     def images(self) -> dict[str, np.ndarray]:
         if self._renderer is None:

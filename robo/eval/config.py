@@ -18,6 +18,8 @@ class EvalConfig(Schema):
                                           "null: the policy's")
     temporal_ensemble: Optional[float] = param("ACT temporal ensembling coefficient k (weights exp(-k*i)); "
                                                "null: off")
+    num_inference_steps: Optional[int] = param("denoising (diffusion) or Euler (flow, vla) steps per chunk; "
+                                               "null: the checkpoint's", min=1)
     instructions: str = param("the phrasings eval instructs with (env.instructions / heldout_instructions): "
                               "seen | heldout | both (alternating by episode)", choices=("seen", "heldout", "both"))
     ablations: list[str] = param("instruction ablations eval also runs, on the first ablation_episodes seeds: "

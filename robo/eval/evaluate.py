@@ -85,6 +85,12 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
     from robo.eval.checks import check_checkpoint, check_task
 
     config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
+    policy_cfg = config.get("policy", {})
+    overrides = (("num_inference_steps", "num_inference_steps"), ("temporal_ensemble", "temporal_ensemble_coeff"))
+    for key, field in overrides:
+        if getattr(ecfg, key) is not None and field not in policy_cfg:
+            raise RoboError(f"eval.{key}={getattr(ecfg, key)}: the {policy_cfg.get('name', 'checkpoint')} policy of "
+                            f"{ckpt} has no {field}; leave eval.{key}=null")
     from robo.robot import make_robot
 
     probe = make_env(env)
@@ -129,6 +135,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
             "camera_codec": codec,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
+            "num_inference_steps": ecfg.num_inference_steps,
             "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
@@ -140,8 +147,14 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
             results.extend(part)
             bar.advance(task_id)
     results.sort(key=lambda r: (r["ablation"] or "", r["seed"]))
+    executions = [r.pop("execution") for r in results]  # the same in every worker: the policy's own
+    execution = executions[0]
     metrics = summarize(results)
     metrics["policy"] = str(config["policy"].get("name", ckpt.name))
+    # the inference-only settings the rollouts ran with, and which of them eval overrode
+    overridden = [k for k, v in (("n_action_steps", ecfg.n_action_steps), ("num_inference_steps",
+                  ecfg.num_inference_steps), ("temporal_ensemble_coeff", ecfg.temporal_ensemble)) if v is not None]
+    metrics["inference"] = {**execution, "overridden": ",".join(overridden)}
     atomic.write_json(out / "metrics.json", metrics)
     atomic.write_text(out / "episodes.jsonl", "".join(
         json.dumps({k: v for k, v in r.items() if k != "hand_path"}) + "\n" for r in results))

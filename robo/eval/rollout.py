@@ -185,7 +185,8 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     policy = load_checked(Path(args["checkpoint"]), env, args["device"])
     # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
     policy.set_execution(n_action_steps=args.get("n_action_steps"),
-                         temporal_ensemble_coeff=args.get("temporal_ensemble"))
+                         temporal_ensemble_coeff=args.get("temporal_ensemble"),
+                         num_inference_steps=args.get("num_inference_steps"))
     latencies = timed_chunks(policy)
     out = []
     for job in args["jobs"]:
@@ -194,7 +195,8 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                              video=Path(video) if video else None,
                              phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"),
                              camera_codec=args.get("camera_codec"))
-        out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation")})
+        out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation"),
+                    "execution": policy.execution()})
     robot.disconnect()
     env.close()
     return out

@@ -227,8 +227,10 @@ class Policy(nn.Module):
         finally:
             self.train(was_training)
 
-    def set_execution(self, n_action_steps: int | None = None, temporal_ensemble_coeff: float | None = None) -> None:
-        """Change how chunks are executed at serving time (e.g. eval options), without retraining."""
+    def set_execution(self, n_action_steps: int | None = None, temporal_ensemble_coeff: float | None = None,
+                      num_inference_steps: int | None = None) -> None:
+        """Change inference-only settings at serving time (e.g. eval options), without retraining:
+        actions executed per chunk, ACT's temporal ensembling, denoising / Euler steps."""
         import dataclasses
 
         changes = {}
@@ -240,13 +242,27 @@ class Policy(nn.Module):
             if not hasattr(self.config, "temporal_ensemble_coeff"):
                 raise RoboError(f"temporal ensembling is an act option; {self.name} has none")
             changes.update(temporal_ensemble_coeff=temporal_ensemble_coeff, n_action_steps=1)
+        if num_inference_steps is not None:
+            if not hasattr(self.config, "num_inference_steps"):
+                raise RoboError(f"num_inference_steps={num_inference_steps}: {self.name} predicts its chunk in "
+                                "one pass (a diffusion, flow or vla option)")
+            changes["num_inference_steps"] = num_inference_steps
         from robo.config.schema import Invalid
 
         try:
             self.config = dataclasses.replace(self.config, **changes)
         except Invalid as exc:
             raise RoboError(f"policy.{exc.key}: {exc.message}") from None
+        self.execution_changed()
         self.reset()
+
+    def execution(self) -> dict:
+        """The inference-only settings in force (what eval records with its metrics)."""
+        keys = ("n_action_steps", "num_inference_steps", "temporal_ensemble_coeff")
+        return {k: getattr(self.config, k) for k in keys if hasattr(self.config, k)}
+
+    def execution_changed(self) -> None:
+        """Hook: rebuild what derives from the inference settings (e.g. a sampling plan)."""
 
     def reset(self) -> None:
         """Forget the observation history and queued actions (call at each episode start)."""

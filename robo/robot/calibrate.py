@@ -29,6 +29,8 @@ def calibrate(robot: RobotConfig, env: TaskConfig, options: CalibrateConfig, cal
         task.close()
     spans = [m["range_max"] - m["range_min"] for m in doc["motors"].values()]
     console.print(f"wrote {arm.calibration_file}")
+    if not spans:  # robot=direct: the env's own actuators, no motor to calibrate
+        return {"motors": 0, "recalibrated": True}
     return {"motors": len(spans), "min_range_ticks": min(spans), "max_range_ticks": max(spans),
             "inverted_motors": sum(m["drive_mode"] for m in doc["motors"].values()),
             "recalibrated": True}

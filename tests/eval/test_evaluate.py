@@ -50,6 +50,18 @@ def test_eval_writes_metrics_episodes_rollouts_and_overlay(trained):
     assert (tmp / "out" / "overlay.png").stat().st_size > 1000
 
 
+def test_eval_overrides_inference_settings_and_records_them(trained):
+    tmp, cfg = trained
+    evaluate(tmp, cfg, tmp / "steps", n_action_steps=2, videos=0)
+    metrics = json.loads((tmp / "steps" / "metrics.json").read_text())
+    assert metrics["inference"] == {"n_action_steps": 2, "overridden": "n_action_steps"}
+    evaluate(tmp, cfg, tmp / "plain", videos=0)
+    plain = json.loads((tmp / "plain" / "metrics.json").read_text())["inference"]
+    assert plain["overridden"] == "" and plain["n_action_steps"] != 2
+    with pytest.raises(RoboError, match=r"eval.num_inference_steps=4: the bc policy .* has no num_inference_steps"):
+        evaluate(tmp, cfg, tmp / "bad", num_inference_steps=4)
+
+
 def test_a_failed_eval_leaves_the_previous_evaluation_whole(trained, monkeypatch):
     from robo.eval import evaluate as module
 

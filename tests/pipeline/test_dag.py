@@ -205,7 +205,7 @@ def readme_sweep() -> list[list[str]]:
     return [shlex.split(line, comments=True) for line in lines if line.strip().startswith("dvc ")]
 
 
-@pytest.mark.timeout(2400)  # six queued experiments, two at a time: 8-15 min on 2 cores
+@pytest.mark.timeout(2400)  # four queued experiments, two at a time: 5-10 min on 2 cores
 def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment(repo: Path, tmp_path: Path) -> None:
     """The README's commands as written (tiny settings added through -S), then exp show, apply,
     branch and push to a bare git remote."""
@@ -217,7 +217,7 @@ def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment
     tiny = [a for o in TINY if not o.startswith("pipeline.") for a in ("-S", o)]
     _dvc(repo, *commands[0][1:], *tiny)
     _dvc(repo, *commands[1][1:])
-    _wait_for_queue(repo, 6)
+    _wait_for_queue(repo, 4)
     rows = json.loads(_dvc(repo, "exp", "show", "--json").stdout)
     exps = [e for row in rows for e in (row.get("experiments") or [])]
     found = {}
@@ -228,34 +228,34 @@ def test_the_readmes_sweep_runs_verbatim_and_shows_a_success_rate_per_experiment
         found[(policy, params["train"]["seed"])] = data["metrics"][f"reports/eval/{policy}/metrics.json"]["data"][
             "success_rate"]
         assert f"reports/train/{policy}/metrics.json" in data["metrics"]  # the training's figures too
-    assert set(found) == {(p, s) for p in ("diffusion", "flow") for s in range(3)}, found
+    assert set(found) == {(p, s) for p in ("diffusion", "flow") for s in range(2)}, found
     assert all(0 <= v <= 1 for v in found.values())
     # the README's table: a figure, not DVC's "!" for a missing metric, in each experiment's row
     table = _dvc(repo, *commands[3][1:]).stdout
     rows = [r for r in table.splitlines() if "── " in r]  # the experiments, under their baseline
-    assert len(rows) == 6 and all(re.search(r"\|\s*(0|1|0\.\d+)\s*\|", r) and "!" not in r for r in rows), table
+    assert len(rows) == 4 and all(re.search(r"\|\s*(0|1|0\.\d+)\s*\|", r) and "!" not in r for r in rows), table
 
     # The queue ran in temporary copies; their MLflow runs are in the project's own store.
     client = MlflowClient(f"sqlite:///{repo / '.robo' / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("robo").experiment_id], "tags.`robo.dvc_exp` != ''")
     trains = [r for r in runs if r.data.tags.get("robo.stage") == "train"]
     assert {(r.data.tags["robo.dvc_stage"], r.data.params["train.seed"]) for r in trains} >= {
-        ("train@diffusion", "1"), ("train@flow", "2")}  # seed 0 of diffusion may come from DVC's run cache
+        ("train@diffusion", "1"), ("train@flow", "1")}  # seed 0 of diffusion may come from DVC's run cache
     groups = {r.data.tags["robo.group"] for r in runs}
     assert len(groups) == 1 and groups.pop().startswith("dvc-exp-")
 
     # apply, branch and push one experiment
-    name = next(e["name"] for e in exps if e["revs"][0]["data"]["params"]["params.yaml"]["data"]["train"]["seed"] == 2
+    name = next(e["name"] for e in exps if e["revs"][0]["data"]["params"]["params.yaml"]["data"]["train"]["seed"] == 1
                 and e["revs"][0]["data"]["params"]["params.yaml"]["data"]["pipeline"]["policies"] == ["flow"])
     # exits 0: the per-task pipelines' never-run outputs are in their own DVC projects, not this one's
     _dvc(repo, "exp", "apply", name)
     applied = yaml.safe_load((repo / "params.yaml").read_text())
-    assert applied["train"]["seed"] == 2 and applied["pipeline"]["policies"] == ["flow"]
+    assert applied["train"]["seed"] == 1 and applied["pipeline"]["policies"] == ["flow"]
     metrics = json.loads((repo / "reports" / "eval" / "flow" / "metrics.json").read_text())
-    assert metrics["success_rate"] == found[("flow", 2)]
-    _dvc(repo, "exp", "branch", name, "flow-seed-2")
-    shown = git(repo, "show", "flow-seed-2:params.yaml").stdout
-    assert yaml.safe_load(shown)["train"]["seed"] == 2
+    assert metrics["success_rate"] == found[("flow", 1)]
+    _dvc(repo, "exp", "branch", name, "flow-seed-1")
+    shown = git(repo, "show", "flow-seed-1:params.yaml").stdout
+    assert yaml.safe_load(shown)["train"]["seed"] == 1
     git(repo, "checkout", "-q", "--", ".")
     git(repo, "init", "-q", "--bare", str(tmp_path / "remote.git"))
     git(repo, "remote", "add", "shared", str(tmp_path / "remote.git"))

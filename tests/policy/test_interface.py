@@ -117,6 +117,23 @@ def test_set_execution_switches_act_to_temporal_ensembling():
         policy.set_execution(n_action_steps=99)
 
 
+@pytest.mark.parametrize("name", ["diffusion", "flow"])
+def test_set_execution_changes_the_denoising_steps_without_retraining(name):
+    policy = make_policy(tiny_policy(name, cameras=[]), FEATS, table_stats(FEATS))
+    calls, step = [], policy.integrate_step
+    policy.integrate_step = lambda *a: calls.append(1) or step(*a)  # one call per network evaluation
+    obs = {"observation.state": torch.zeros(1, 4)}
+    trained = policy.config.num_inference_steps
+    policy.predict_action_chunk(obs)
+    assert len(calls) == trained
+    policy.set_execution(num_inference_steps=3)
+    calls.clear()
+    policy.predict_action_chunk(obs)
+    assert len(calls) == 3 and policy.execution()["num_inference_steps"] == 3
+    with pytest.raises(RoboError, match="one pass"):
+        make_policy(tiny_policy("act", cameras=[]), FEATS, table_stats(FEATS)).set_execution(num_inference_steps=2)
+
+
 @pytest.mark.parametrize("mode", ["mean_std", "min_max"])
 def test_normalizer_round_trip(mode):
     feats = {"observation.state": {"dtype": "float32", "shape": [3]}}

@@ -25,6 +25,9 @@ class DiffusionPolicy(UNetChunkPolicy):
                                      config.beta_start, config.beta_end)
         self.plan = self.schedule.ddim_plan(config.num_inference_steps)
 
+    def execution_changed(self) -> None:
+        self.plan = self.schedule.ddim_plan(self.config.num_inference_steps)
+
     def loss(self, nobs, action, mask, batch):
         cond = self.global_cond(nobs)
         noise = torch.randn_like(action)

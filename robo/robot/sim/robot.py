@@ -47,6 +47,9 @@ class SimRobot(Robot):
     """A robot over a task env. `reset(seed)` starts an episode (the sim's own call)."""
 
     def __init__(self, cfg, env, calibration_dir: str | Path):
+        if not getattr(env, "servo_bus", True):
+            raise RoboError(f"env={env.cfg.name} is commanded in its own action space, not through servos: "
+                            "add robot=direct")
         self.cfg = cfg
         self.id = str(cfg.id)
         self.env = env

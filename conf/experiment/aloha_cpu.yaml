@@ -1,0 +1,27 @@
+# @package _global_
+# ALOHA transfer-cube (gym-aloha) with its top camera at 96 x 128, sized for a 2-core CPU.
+# Needs .venv-aloha (bash scripts/setup.sh aloha). Composed into pipelines/aloha/params.yaml by:
+#   robo compose +experiment=aloha_cpu -o pipelines/aloha/params.yaml
+defaults:
+  - override /env: aloha_transfer_cube
+  - override /robot: direct             # the benchmark's own 14 joint targets: no servo bus
+paths:
+  root: pipelines/aloha/data            # inside the pipeline's own DVC project (robo pipeline aloha)
+  reports: pipelines/aloha/reports
+record:
+  episodes: 50                          # the ACT paper's count of scripted demonstrations
+train:
+  steps: 3000
+  batch_size: 32
+  threads: 1                            # measured beside another pipeline: two trainings on 2 cores
+eval:
+  episodes: 50
+  camera_codec: true                    # frames as training decoded them (pick_place: +9 to +11.5 points)
+pipeline:
+  policies: [act, diffusion]            # the two the ACT and Diffusion Policy papers report on this task
+  deployed: []
+policies:
+  act:
+    vision: {channels: [16, 32, 64]}
+  diffusion:
+    vision: {channels: [16, 32, 64]}

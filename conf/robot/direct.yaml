@@ -1,0 +1,2 @@
+name: direct
+id: direct_0
