@@ -26,7 +26,7 @@ if [ "${1:-}" = aloha ] || [ "${1:-}" = metaworld ]; then
     case "$(basename "$entry")" in mujoco*) ;; *) ln -s "$(realpath "$entry")" "$overlay/base/" ;; esac
   done
   echo "import site; site.addsitedir('$(realpath "$overlay/base")')" > "$own/zz_robo_base.pth"
-  "$overlay/bin/python" -m pip install -q --disable-pip-version-check -e ".[$1]" 2>&1 \
+  "$overlay/bin/python" -m pip install -q --disable-pip-version-check --no-compile -e ".[$1]" 2>&1 \
     | grep -v -E "^WARNING: Location|outside environment|No files were found to uninstall|dependency resolver|openpi-client" || true
   # .venv's console scripts run .venv's python: the overlay gets its own dvc and pytest
   for tool in dvc pytest; do

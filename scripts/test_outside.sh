@@ -11,10 +11,12 @@ bash scripts/setup.sh metaworld > "$logs/setup-metaworld.log" 2>&1 & m=$!
 wait $a; sa=$?; wait $m; sm=$?
 cat "$logs/setup-aloha.log" "$logs/setup-metaworld.log"
 [ $sa -eq 0 ] && [ $sm -eq 0 ] || { echo "test_outside: setup failed" >&2; exit 1; }
+# three processes on two cores: the ALOHA tests, the Meta-World tests, robo's own task tests on MuJoCo 3.3.0
 .venv-aloha/bin/pytest -q -p no:cacheprovider tests/outside/test_aloha.py > "$logs/aloha.log" 2>&1 & a=$!
-.venv-metaworld/bin/pytest -q -p no:cacheprovider tests/outside/test_metaworld.py tests/env/test_tasks.py \
-  > "$logs/metaworld.log" 2>&1 & m=$!
-wait $a; ta=$?; wait $m; tm=$?
+.venv-metaworld/bin/pytest -q -p no:cacheprovider tests/outside/test_metaworld.py > "$logs/metaworld.log" 2>&1 & m=$!
+.venv-metaworld/bin/pytest -q -p no:cacheprovider tests/env/test_tasks.py > "$logs/tasks-mujoco-3.3.log" 2>&1 & t=$!
+wait $a; ta=$?; wait $m; tm=$?; wait $t; tt=$?
 echo "== aloha (.venv-aloha)"; cat "$logs/aloha.log"
 echo "== metaworld (.venv-metaworld)"; cat "$logs/metaworld.log"
-exit $(( ta != 0 || tm != 0 ))
+echo "== robo's own tasks on MuJoCo 3.3.0 (.venv-metaworld)"; cat "$logs/tasks-mujoco-3.3.log"
+exit $(( ta != 0 || tm != 0 || tt != 0 ))

@@ -33,7 +33,8 @@ def test_paths_are_never_written_twice() -> None:
         assert not re.search(rf"(?<![\w/$]){re.escape(value)}(?![\w])", text), value
 
 
-PIPELINES = {"pick_place": "pick_place", "language": "pick_place_multi"}  # folder -> its task
+PIPELINES = {"pick_place": "pick_place", "language": "pick_place_multi", "aloha": "aloha_transfer_cube",
+             "metaworld": "metaworld"}  # folder -> its task
 
 
 @pytest.mark.parametrize("name", sorted(PIPELINES))

@@ -5,7 +5,7 @@ the scene, not a policy).
 The right gripper comes down on the cube pitched 60°, closes, carries the cube to a meeting
 point above the middle of the table and opens once the left gripper, rolled 90° to face it, has
 closed on the cube from the other side. The ACT paper made its scripted data the same way from
-mocap-welded end effectors; on MuJoCo 3.8.1 gym-aloha's welds lag their targets by 3-11 cm
+mocap-welded end effectors; on MuJoCo 3.8.1 gym-aloha's welds lag their targets by 3-13 cm
 (measured), so robo solves the joints itself (robo.env.ik) and the joint actuators track them.
 """
 
