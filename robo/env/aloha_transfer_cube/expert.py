@@ -98,27 +98,34 @@ def tool_model() -> mujoco.MjModel:
 
 
 class TransferCubeExpert:
-    """Plans the episode's 14 joint targets per step at reset, then plays them."""
+    """Plans the episode's 14 joint targets per step at its first action, then plays them."""
 
     modes: tuple[str, ...] = ()
 
     def __init__(self, env):
         self.env = env
-        model = tool_model()
-        self.ik = {side: SiteIK(model, f"robo_tool_{side}", [f"vx300s_{side}/{j}" for j in ARM], rot_weight=0.5)
-                   for side in SIDES}
+        if getattr(env, "_tool_model", None) is None:  # compiled once per env: eval asks an expert per episode
+            env._tool_model = tool_model()
+        self.ik = {side: SiteIK(env._tool_model, f"robo_tool_{side}", [f"vx300s_{side}/{j}" for j in ARM],
+                                rot_weight=0.5) for side in SIDES}
         self.metadata: dict = {}
         self.ik_error = 0.0
-        self._plan = np.zeros((1, 14), dtype=np.float32)
+        self._cube = np.zeros(3)
+        self._plan: np.ndarray | None = None
         self._t = 0
 
     def reset(self, obs: dict, info: dict, rng: np.random.Generator | None = None, mode: str | None = None) -> None:
         meta = info["episode_metadata"]
-        cube = np.array([meta["cube_x"], meta["cube_y"], 0.05])  # gym-aloha drops it from 5 cm
         noise = float(self.env.cfg.expert_noise)
         offset = np.zeros(3)
         if noise > 0 and rng is not None:
             offset[:2] = rng.normal(0.0, noise, 2)
+        self._cube = np.array([meta["cube_x"], meta["cube_y"], 0.05]) + offset  # gym-aloha drops it from 5 cm
+        self._plan = None  # planned at the first act: eval's instruction lookup only needs the metadata
+        self._t = 0
+        self.metadata = {"grasp_offset": [round(float(v), 5) for v in offset[:2]]}
+
+    def _solve(self) -> np.ndarray:
         home = np.asarray(C.START_ARM_POSE, dtype=np.float64)
         q = {"left": home[0:6].copy(), "right": home[8:14].copy()}
         start = {}
@@ -127,7 +134,7 @@ class TransferCubeExpert:
             quat = np.zeros(4)
             mujoco.mju_mat2Quat(quat, mat.reshape(9))
             start[side] = (pos, quat)
-        keys = keyframes(cube + offset, start)
+        keys = keyframes(self._cube, start)
         plan, worst = [], 0.0
         for t in range(1, self.env.max_steps + 1):
             row = []
@@ -139,12 +146,12 @@ class TransferCubeExpert:
                 worst = max(worst, err)
                 row += [*q[side], grip]
             plan.append(row)
-        self._plan = np.asarray(plan, dtype=np.float32)
-        self._t = 0
         self.ik_error = worst
-        self.metadata = {"grasp_offset": [round(float(v), 5) for v in offset[:2]]}
+        return np.asarray(plan, dtype=np.float32)
 
     def act(self, obs: dict) -> np.ndarray:
+        if self._plan is None:
+            self._plan = self._solve()
         a = self._plan[min(self._t, len(self._plan) - 1)]
         self._t += 1
         return a.copy()
