@@ -261,7 +261,9 @@ class PickPlaceExpert:
     def reset(self, obs: dict, info: dict, rng: np.random.Generator | None = None,
               mode: str | None = None) -> None:
         meta = info["episode_metadata"]
-        drop_z = BIN_FLOOR + self.env.cfg.cube_size + 0.022
+        # let go with the cube's bottom 1.5 cm above the wall: a release a little off centre
+        # still falls inside, where one level with the wall top catches on it
+        drop_z = BIN_HEIGHT + 0.015 + self.env.cfg.cube_size / 2 + 0.005
         self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z)
 
     def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float) -> None:
@@ -278,37 +280,41 @@ class PickPlaceExpert:
         q = env.home[: len(ARM)].copy()
         p0, _ = self.ik.forward(q)
         s = 1.0 / max(float(c.expert_speed), 1e-3)
-        # (position, yaw, gripper target, seconds to get there)
+        # (position, yaw, gripper target, seconds to get there, transport). Lift, carry and lower
+        # are one move that never stops: a demo that halts in mid-air holding the cube leaves a
+        # still state whose next move the policy must guess from one frame (act stalled there).
         keys = [
-            ((cube[0], cube[1], grasp_z + 0.07), grasp_yaw, GRIP_OPEN, 1.0 * s),
-            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_OPEN, 0.6 * s),
-            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_CLOSED, 0.35 * s),
-            ((cube[0], cube[1], carry_z), grasp_yaw, GRIP_CLOSED, 0.6 * s),
-            ((place[0], place[1], carry_z), place_yaw, GRIP_CLOSED, 1.0 * s),
-            ((place[0], place[1], drop_z), place_yaw, GRIP_CLOSED, 0.45 * s),
-            ((place[0], place[1], drop_z), place_yaw, GRIP_OPEN, 0.3 * s),
-            ((place[0], place[1], carry_z), place_yaw, GRIP_OPEN, 0.45 * s),
+            ((cube[0], cube[1], grasp_z + 0.07), grasp_yaw, GRIP_OPEN, 1.0 * s, False),
+            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_OPEN, 0.6 * s, False),
+            ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_CLOSED, 0.35 * s, False),
+            ((place[0], place[1], drop_z), place_yaw, GRIP_CLOSED, 2.0 * s, True),
+            ((place[0], place[1], drop_z), place_yaw, GRIP_OPEN, 0.3 * s, False),
+            ((place[0], place[1], carry_z), place_yaw, GRIP_OPEN, 0.45 * s, False),
         ]
         pos, yaw_now, grip = np.asarray(p0), 0.0, float(env.home[-1])
         plan, worst = [], 0.0
-        for target, key_yaw, key_grip, seconds in keys:
+        for target, key_yaw, key_grip, seconds, transport in keys:
             target = np.asarray(target)
             n = max(int(round(seconds * env.fps)), 1)
-            phase = min_jerk(np.arange(1, n + 1) / n)
+            u = np.arange(1, n + 1) / n
+            phase = min_jerk(u)
+            points = pos + phase[:, None] * (target - pos)
+            if transport:  # up to carry_z in the first 35%, down in the last 20%, at the carry's ends
+                points[:, 2] = np.where(u < 0.5, pos[2] + (carry_z - pos[2]) * min_jerk(u / 0.35),
+                                        carry_z + (target[2] - carry_z) * min_jerk((u - 0.8) / 0.2))
             # IK on every IK_STRIDE-th frame and the segment's last; joints in between are
-            # interpolated (a few mm of motion: the path stays straight to well under 1 mm).
+            # interpolated by phase (a few mm of motion: the path stays within a mm of the plan).
             solved = sorted({*range(IK_STRIDE - 1, n, IK_STRIDE), n - 1})
             q_prev, a_prev, arm = q, 0.0, np.empty((n, len(ARM)))
             done = 0
             for k in solved:
                 a = phase[k]
-                p = pos + a * (target - pos)
-                q, err = self.ik.solve(q, p, rot_z(yaw_now + a * (key_yaw - yaw_now)), iters=30, tol=2e-5)
+                q, err = self.ik.solve(q, points[k], rot_z(yaw_now + a * (key_yaw - yaw_now)), iters=30, tol=2e-5)
                 worst = max(worst, err)
                 span = a - a_prev
                 for j in range(done, k + 1):  # by phase, so the min-jerk timing is kept
-                    u = 1.0 if span <= 0 else (phase[j] - a_prev) / span
-                    arm[j] = q_prev + u * (q - q_prev)
+                    w = 1.0 if span <= 0 else (phase[j] - a_prev) / span
+                    arm[j] = q_prev + w * (q - q_prev)
                 q_prev, a_prev, done = q, a, k + 1
             for j in range(n):
                 plan.append(np.append(arm[j], grip + phase[j] * (key_grip - grip)))

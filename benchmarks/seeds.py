@@ -1,0 +1,115 @@
+"""Training seeds: each policy trained and evaluated once per seed on one dataset; the table
+gives per-seed success, mean and range, and the Wilson 95% interval of the pooled episodes.
+
+    (cd pipelines/pick_place && dvc repro stats)     # the preset's dataset, once
+    .venv/bin/python benchmarks/seeds.py --params pipelines/pick_place/params.yaml \
+        --policies act diffusion flow bc --seeds 0 1 2 --out runs/seeds [--jobs 2] [-- key=value ...]
+
+Each (policy, seed) runs the real CLI: `robo train ... policy=P train.seed=S` then `robo eval` on
+the same `eval.seed` episodes for every row, so seeds and policies are paired. A pair whose
+`metrics.json` exists is reused, so an interrupted run resumes. `--jobs 2` runs two pairs side by
+side, each with one torch thread (two default-threaded trainings on 2 cores oversubscribe). Words
+after `--` are Hydra overrides for both commands (e.g. env.episode_seconds=8). Writes
+`<out>/seeds.json` and prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from robo.eval.metrics import wilson_interval
+
+
+def run_pair(args: argparse.Namespace, policy: str, seed: int) -> dict:
+    out = Path(args.out)
+    name = f"{policy}_s{seed}"
+    ckpt, evaluation = out / "checkpoints" / name, out / "eval" / name
+    metrics = evaluation / "metrics.json"
+    timing = out / "timing" / f"{name}.json"
+    threads = 1 if args.jobs > 1 else args.threads
+    common = ["--params", args.params, f"policy={policy}", *args.overrides]
+    if not metrics.is_file():
+        log = out / "logs" / f"{name}.log"
+        log.parent.mkdir(parents=True, exist_ok=True)
+        timing.parent.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        with open(log, "w") as fh:
+            subprocess.run([sys.executable, "-m", "robo", "train", *common, f"train.seed={seed}",
+                            f"train.threads={threads}", f"paths.checkpoint={ckpt}",
+                            f"paths.training={out / 'train' / name}"], stdout=fh, stderr=subprocess.STDOUT, check=True)
+            t1 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "robo", "eval", *common, f"paths.checkpoint={ckpt}",
+                            f"paths.evaluation={evaluation}", f"eval.episodes={args.episodes}", "eval.videos=0",
+                            "eval.ablations=[]", f"eval.workers={1 if args.jobs > 1 else 2}"],
+                           stdout=fh, stderr=subprocess.STDOUT, check=True)
+        timing.write_text(json.dumps({"train_s": t1 - t0, "eval_s": time.perf_counter() - t1}))
+    m = json.loads(metrics.read_text())
+    t = json.loads(timing.read_text()) if timing.is_file() else {}
+    return {"policy": policy, "seed": seed, "success_rate": m["success_rate"], "episodes": m["episodes"],
+            "failure_modes": m.get("failure_modes", {}), **t}
+
+
+def table(rows: list[dict], policies: list[str]) -> list[dict]:
+    out = []
+    for p in policies:
+        mine = sorted((r for r in rows if r["policy"] == p), key=lambda r: r["seed"])
+        if not mine:
+            continue
+        rates = [r["success_rate"] for r in mine]
+        wins = sum(round(r["success_rate"] * r["episodes"]) for r in mine)
+        n = sum(r["episodes"] for r in mine)
+        lo, hi = wilson_interval(wins, n)
+        modes: dict[str, float] = {}
+        for r in mine:
+            for k, v in r["failure_modes"].items():
+                modes[k] = modes.get(k, 0.0) + v * r["episodes"] / n
+        out.append({"policy": p, "seeds": [r["seed"] for r in mine], "per_seed": rates,
+                    "mean": sum(rates) / len(rates), "min": min(rates), "max": max(rates),
+                    "pooled": [wins, n], "ci95": [lo, hi], "failure_modes": modes,
+                    "train_s": [round(r.get("train_s", 0)) for r in mine]})
+    return out
+
+
+def main() -> None:
+    argv = sys.argv[1:]
+    overrides = argv[argv.index("--") + 1:] if "--" in argv else []
+    argv = argv[:argv.index("--")] if "--" in argv else argv
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--params", required=True)
+    ap.add_argument("--policies", nargs="+", required=True)
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=2, help="torch threads with --jobs 1")
+    args = ap.parse_args(argv)
+    args.overrides = overrides
+    pairs = [(p, s) for s in args.seeds for p in args.policies]
+    with ThreadPoolExecutor(args.jobs) as pool:
+        rows = list(pool.map(lambda ps: run_pair(args, *ps), pairs))
+    summary = table(rows, args.policies)
+    Path(args.out, "seeds.json").write_text(json.dumps({"params": args.params, "overrides": overrides,
+                                                         "rows": rows, "summary": summary}, indent=1))
+    print("| policy | " + " | ".join(f"seed {s}" for s in args.seeds)
+          + " | mean | range | pooled 95% interval | failures (pooled) |")
+    print("|---|" + "---:|" * (len(args.seeds) + 3) + "---|")
+    for s in summary:
+        per = {seed: rate for seed, rate in zip(s["seeds"], s["per_seed"], strict=True)}
+        cells = [f"{100 * per[x]:.0f}%" if x in per else "" for x in args.seeds]
+        ranked = sorted(s["failure_modes"].items(), key=lambda kv: -kv[1])
+        modes = ", ".join(f"{k} {100 * v:.0f}%" for k, v in ranked if v)
+        print(f"| {s['policy']} | " + " | ".join(cells) + f" | {100 * s['mean']:.0f}% | "
+              f"{100 * s['min']:.0f}–{100 * s['max']:.0f}% | {100 * s['ci95'][0]:.0f}–{100 * s['ci95'][1]:.0f}% "
+              f"({s['pooled'][0]}/{s['pooled'][1]}) | {modes} |")
+
+
+if __name__ == "__main__":
+    main()

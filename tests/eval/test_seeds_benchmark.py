@@ -1,0 +1,54 @@
+"""benchmarks/seeds.py: the multi-seed table (mean, range, pooled Wilson interval) and resuming."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robo.eval.metrics import wilson_interval
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def load_seeds():
+    spec = importlib.util.spec_from_file_location("seeds_benchmark", ROOT / "benchmarks" / "seeds.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write_pair(out: Path, policy: str, seed: int, rate: float, modes: dict, episodes: int = 50) -> None:
+    folder = out / "eval" / f"{policy}_s{seed}"
+    folder.mkdir(parents=True)
+    (folder / "metrics.json").write_text(json.dumps(
+        {"success_rate": rate, "episodes": episodes, "failure_modes": modes}))
+
+
+def test_the_table_pools_the_episodes_of_every_seed_and_reuses_finished_pairs(tmp_path, monkeypatch, capsys):
+    seeds = load_seeds()
+    write_pair(tmp_path, "act", 0, 0.80, {"missed_grasp": 0.20})
+    write_pair(tmp_path, "act", 1, 0.90, {"held_at_timeout": 0.10})
+    write_pair(tmp_path, "act", 2, 0.70, {"missed_grasp": 0.10, "dropped": 0.20})
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("a finished pair was trained again")
+
+    monkeypatch.setattr(subprocess, "run", no_run)
+    monkeypatch.setattr(sys, "argv", ["seeds.py", "--params", "p.yaml", "--policies", "act",
+                                      "--seeds", "0", "1", "2", "--out", str(tmp_path)])
+    seeds.main()
+    summary = json.loads((tmp_path / "seeds.json").read_text())["summary"][0]
+    assert summary["per_seed"] == [0.80, 0.90, 0.70]
+    assert summary["mean"] == pytest.approx(0.80)
+    assert (summary["min"], summary["max"]) == (0.70, 0.90)
+    assert summary["pooled"] == [120, 150]
+    assert summary["ci95"] == pytest.approx(list(wilson_interval(120, 150)))
+    assert summary["failure_modes"]["missed_grasp"] == pytest.approx(0.10)  # 15 of the 150 episodes
+    assert summary["failure_modes"]["dropped"] == pytest.approx(10 / 150)
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("| act"))
+    assert "| 80% | 90% | 70% | 80% | 70–90% |" in row and "(120/150)" in row
