@@ -10,7 +10,7 @@ the same `eval.seed` episodes for every row, so seeds and policies are paired. A
 `metrics.json` exists is reused, so an interrupted run resumes. `--jobs 2` runs two pairs side by
 side, each with one torch thread (two default-threaded trainings on 2 cores oversubscribe). Words
 after `--` are Hydra overrides for both commands (e.g. env.episode_seconds=8). Writes
-`<out>/seeds.json` and prints a Markdown table.
+`<out>/seeds.json` and prints a Markdown table; `--table-only` tabulates the finished pairs.
 """
 
 from __future__ import annotations
@@ -90,9 +90,12 @@ def main() -> None:
     ap.add_argument("--out", required=True)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2, help="torch threads with --jobs 1")
+    ap.add_argument("--table-only", action="store_true", help="tabulate the finished pairs, run nothing")
     args = ap.parse_args(argv)
     args.overrides = overrides
     pairs = [(p, s) for s in args.seeds for p in args.policies]
+    if args.table_only:
+        pairs = [(p, s) for p, s in pairs if (Path(args.out) / "eval" / f"{p}_s{s}" / "metrics.json").is_file()]
     with ThreadPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(lambda ps: run_pair(args, *ps), pairs))
     summary = table(rows, args.policies)

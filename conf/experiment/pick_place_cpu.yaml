@@ -8,7 +8,7 @@ paths:
   root: pipelines/pick_place/data       # inside the pipeline's own DVC project (robo pipeline pick_place)
   reports: pipelines/pick_place/reports
 record:
-  episodes: 60
+  episodes: 60            # not 200: at 3000 steps 200 scored lower (act 60%, diffusion 20% against 82%, 30%; README)
 train:
   steps: 3000
   batch_size: 32

@@ -52,3 +52,14 @@ def test_the_table_pools_the_episodes_of_every_seed_and_reuses_finished_pairs(tm
     assert summary["failure_modes"]["dropped"] == pytest.approx(10 / 150)
     row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("| act"))
     assert "| 80% | 90% | 70% | 80% | 70–90% |" in row and "(120/150)" in row
+
+
+def test_table_only_leaves_unfinished_pairs_alone(tmp_path, monkeypatch):
+    seeds = load_seeds()
+    write_pair(tmp_path, "flow", 0, 0.5, {"missed_grasp": 0.5})
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: pytest.fail("--table-only ran a command"))
+    monkeypatch.setattr(sys, "argv", ["seeds.py", "--params", "p.yaml", "--policies", "flow", "act",
+                                      "--seeds", "0", "1", "--out", str(tmp_path), "--table-only"])
+    seeds.main()
+    summary = json.loads((tmp_path / "seeds.json").read_text())["summary"]
+    assert [(s["policy"], s["seeds"], s["pooled"]) for s in summary] == [("flow", [0], [25, 50])]
