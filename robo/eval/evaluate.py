@@ -68,14 +68,18 @@ def recorded_codec(dataset: Path) -> dict[str, Any]:
 
 
 def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: EvalConfig, *,
-             dataset: str | Path, calibration_dir: str | Path, out: str | Path) -> dict[str, Any]:
+             dataset: str | Path, calibration_dir: str | Path, out: str | Path,
+             seeds: list[int] | None = None) -> dict[str, Any]:
     """`robo eval`: roll the policy of `checkpoint` out in task `env`, driving `robot` (calibrated
     under `calibration_dir`) as record does; metrics, episodes and rollouts go to `out`.
-    `dataset` is the training data: its recording seeds must not recur."""
+    `dataset` is the training data: its recording seeds must not recur. `seeds`, instead of
+    eval.seed onward, names the episodes outright, unchecked (benchmarks/training_scenes.py
+    replays the training scenes on purpose)."""
     ecfg = options
     ckpt, out, dataset = Path(checkpoint), Path(out), Path(dataset)
-    seeds = [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
-    overlap = recording_seeds(dataset) & set(seeds)
+    chosen = seeds is not None
+    seeds = [int(s) for s in seeds] if chosen else [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
+    overlap = set() if chosen else recording_seeds(dataset) & set(seeds)
     if overlap:
         raise RoboError(
             f"eval seeds {min(overlap)}..{max(overlap)} were used to record {dataset}: "

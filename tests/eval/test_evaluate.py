@@ -89,6 +89,21 @@ def test_eval_refuses_seeds_that_recorded_the_training_data(trained):
         evaluate(tmp, cfg, tmp / "no", seed=seed - 1, episodes=3)
 
 
+def test_named_seeds_replay_the_training_scenes_on_purpose(trained):
+    """benchmarks/training_scenes.py: the recorded scenes, asked for by seed, are the episodes."""
+    from robo.config import typed
+    from robo.dataset.reader import DatasetMeta
+    from robo.eval.evaluate import evaluate as run
+
+    tmp, cfg = trained
+    recorded = [DatasetMeta(tmp / "dataset").episode_metadata(ep)["seed"] for ep in (0, 2)]
+    ecfg = preset("eval", episodes=5, workers=1, videos=0, overlay_demos=2, ablations=[])
+    figures = run(tmp / "ckpt", typed(cfg.env), typed(cfg.robot), ecfg, dataset=tmp / "dataset",
+                  calibration_dir=tmp / "cal", out=tmp / "scenes", seeds=recorded)
+    episodes = [json.loads(line) for line in (tmp / "scenes" / "episodes.jsonl").read_text().splitlines()]
+    assert sorted(e["seed"] for e in episodes) == sorted(recorded) and figures["episodes"] == 2
+
+
 def test_eval_refuses_an_uncalibrated_robot(trained):
     tmp, _cfg = trained
     from robo.config import compose, validate
