@@ -303,7 +303,7 @@ class PickPlaceExpert:
                 points[:, 2] = np.where(u < 0.5, pos[2] + (carry_z - pos[2]) * min_jerk(u / 0.35),
                                         carry_z + (target[2] - carry_z) * min_jerk((u - 0.8) / 0.2))
             # IK on every IK_STRIDE-th frame and the segment's last; joints in between are
-            # interpolated by phase (a few mm of motion: the path stays within a mm of the plan).
+            # interpolated by phase (IK_STRIDE frames of motion apart, so close to the planned path).
             solved = sorted({*range(IK_STRIDE - 1, n, IK_STRIDE), n - 1})
             q_prev, a_prev, arm = q, 0.0, np.empty((n, len(ARM)))
             done = 0
