@@ -70,6 +70,8 @@ policy:
     STATE: min_max
     VISUAL: mean_std
     ACTION: min_max
+  state: true
+  state_noise: 0.0
   vision:
     channels:
     - 32
@@ -247,6 +249,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -282,6 +286,8 @@ policies:
       STATE: mean_std
       VISUAL: mean_std
       ACTION: mean_std
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -323,6 +329,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -368,6 +376,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -413,6 +423,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32

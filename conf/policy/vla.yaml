@@ -4,6 +4,8 @@ horizon: 16
 n_action_steps: 8
 cameras: null
 normalization: {STATE: min_max, VISUAL: mean_std, ACTION: min_max}
+state: true            # false: cameras only
+state_noise: 0.0       # training-time noise on the normalised state (std)
 vision:                 # feature-map cells become tokens: keypoints and feature_dim are unused
   channels: [32, 64, 128]
   blocks: 1

@@ -46,6 +46,8 @@ policy:
     STATE: min_max
     VISUAL: mean_std
     ACTION: min_max
+  state: true
+  state_noise: 0.0
   vision:
     channels:
     - 32
@@ -217,6 +219,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -252,6 +256,8 @@ policies:
       STATE: mean_std
       VISUAL: mean_std
       ACTION: mean_std
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -293,6 +299,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -338,6 +346,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -383,6 +393,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32

@@ -76,6 +76,8 @@ policy:
     STATE: min_max
     VISUAL: mean_std
     ACTION: min_max
+  state: true
+  state_noise: 0.0
   vision:
     channels:
     - 32
@@ -250,6 +252,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -285,6 +289,8 @@ policies:
       STATE: mean_std
       VISUAL: mean_std
       ACTION: mean_std
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -326,6 +332,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -371,6 +379,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -416,6 +426,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -464,6 +476,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16

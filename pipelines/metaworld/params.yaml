@@ -58,6 +58,8 @@ policy:
     STATE: min_max
     VISUAL: mean_std
     ACTION: min_max
+  state: true
+  state_noise: 0.0
   vision:
     channels:
     - 32
@@ -232,6 +234,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -267,6 +271,8 @@ policies:
       STATE: mean_std
       VISUAL: mean_std
       ACTION: mean_std
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -308,6 +314,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -353,6 +361,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -398,6 +408,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32
@@ -446,6 +458,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32

@@ -64,6 +64,8 @@ policy:
     STATE: min_max
     VISUAL: mean_std
     ACTION: min_max
+  state: true
+  state_noise: 0.0
   vision:
     channels:
     - 32
@@ -240,6 +242,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -275,6 +279,8 @@ policies:
       STATE: mean_std
       VISUAL: mean_std
       ACTION: mean_std
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -316,6 +322,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -361,6 +369,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 16
@@ -406,6 +416,8 @@ policies:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
+    state: true
+    state_noise: 0.0
     vision:
       channels:
       - 32

@@ -77,12 +77,13 @@ class Policy(nn.Module):
         if "action" not in features:
             raise RoboError("dataset features have no 'action': a policy needs one to learn")
         self.action_dim = _numel(features["action"]["shape"])
-        self.state_keys = [k for k in STATE_KEYS if k in features]
+        self.state_keys = [k for k in STATE_KEYS if k in features] if config.state else []
         self.image_keys = camera_keys(config, list(features))
         self.state_dim = sum(_numel(features[k]["shape"]) for k in self.state_keys)
         self.task_words = [w.lower() for w in config.task_words]
         if not self.state_keys and not self.image_keys:
-            raise RoboError("dataset has neither observation.state nor cameras: nothing to condition on")
+            raise RoboError("the policy reads neither observation.state nor a camera (policy.state, policy.cameras): "
+                            "nothing to condition on")
         used = [*self.state_keys, *self.image_keys, "action"]
         self.normalizer = Normalizer({k: features[k] for k in used}, stats, config.normalization)
         self.image_encoder = None
@@ -189,6 +190,9 @@ class Policy(nn.Module):
     def compute_loss(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """Loss on a loader batch (LeRobot keys); returns (loss, figures to log)."""
         nobs = self.normalize_obs(batch)
+        if self.training and self.config.state_noise > 0:
+            for k in self.state_keys:
+                nobs[k] = nobs[k] + self.config.state_noise * torch.randn_like(nobs[k])
         action = self.normalizer.normalize("action", batch["action"].to(self.device).float())
         pad = batch.get("action_is_pad") if self.config.mask_padding else None
         mask = (~pad.to(self.device)).float() if pad is not None else torch.ones(action.shape[:2], device=self.device)

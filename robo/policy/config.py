@@ -53,6 +53,9 @@ class PolicyConfig(Schema):
     cameras: Optional[list[str]] = param("camera names to read; null: every camera of the dataset; []: state only")
     normalization: dict[str, str] = param("mode per feature type (STATE, VISUAL, ACTION) or exact feature key: "
                                           "mean_std | min_max (to [-1, 1]) | identity")
+    state: bool = param("read observation.state; false: cameras (and task words) only")
+    state_noise: float = param("training only: std of Gaussian noise added to the normalised observation.state, "
+                               "so the arm's pose alone cannot pick out the demonstration to replay; 0: none", min=0)
     vision: VisionConfig = param("camera encoder")
     lr: float = param("AdamW learning rate (train.lr overrides)")
     weight_decay: float = param("AdamW weight decay (train.weight_decay overrides)")

@@ -33,6 +33,9 @@ from robo.errors import RoboError
 
 FORMAT = "robo.policy-checkpoint/1"
 CONFIG, MODEL, STATS = "config.json", "model.safetensors", "stats.safetensors"
+# policy keys added after this format was fixed, with the value that reproduces what a checkpoint
+# written before them did, so it loads and behaves as it was trained
+ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0}
 STATE, STATE_META = "training_state.safetensors", "training_state.json"
 
 
@@ -288,6 +291,9 @@ def read_config(directory: str | Path) -> dict[str, Any]:
     config = json.loads(path.read_text())
     if config.get("format") != FORMAT:
         raise RoboError(f"{path}: format {config.get('format')!r}, expected {FORMAT!r}")
+    if isinstance(config.get("policy"), dict):
+        for key, value in ADDED_POLICY_KEYS.items():
+            config["policy"].setdefault(key, value)
     return config
 
 

@@ -183,3 +183,36 @@ def test_observation_from_env_layout():
     raw = {"observation.state": torch.ones(1, 4),
            "observation.images.top": torch.from_numpy(obs["observation.images.top"])[None]}
     assert torch.allclose(policy.predict_action_chunk(raw), policy.predict_action_chunk(batch))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_policy_without_state_ignores_the_arm_pose(name):
+    torch.manual_seed(0)
+    policy = make_policy(tiny_policy(name, state=False), FEATS, table_stats(FEATS)).eval()
+    assert policy.input_keys == ["observation.images.top"]
+    image = torch.rand(2, 3, 32, 32)
+    g = [torch.Generator().manual_seed(3) for _ in range(2)]
+    here = policy.predict_action_chunk({"observation.state": torch.zeros(2, 4), "observation.images.top": image,
+                                        "task": ["go left"] * 2}, generator=g[0])
+    there = policy.predict_action_chunk({"observation.state": torch.ones(2, 4), "observation.images.top": image,
+                                         "task": ["go left"] * 2}, generator=g[1])
+    assert torch.equal(here, there)
+    with pytest.raises(RoboError, match="policy.state"):
+        make_policy(tiny_policy(name, state=False, cameras=[]), FEATS, table_stats(FEATS))
+
+
+def test_state_noise_perturbs_the_state_in_training_only(monkeypatch):
+    torch.manual_seed(0)
+    policy = make_policy(tiny_policy("bc", state_noise=0.5), FEATS, table_stats(FEATS))
+    seen = []
+    monkeypatch.setattr(policy, "loss", lambda nobs, action, mask, batch: (seen.append(nobs["observation.state"]),
+                                                                             (torch.zeros(()), {}))[1])
+    batch = batch_for(policy.config)
+    clean = policy.normalize_obs(batch)["observation.state"]
+    policy.train()
+    policy.compute_loss(batch)
+    policy.eval()
+    policy.compute_loss(batch)
+    noise = seen[0] - clean
+    assert noise.std().item() == pytest.approx(0.5, rel=0.3)
+    assert torch.equal(seen[1], clean)

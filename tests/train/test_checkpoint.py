@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 import torch
@@ -138,3 +139,17 @@ def test_dataset_fingerprint_reads_dvc_lock(recorded, tmp_path, monkeypatch):
     finally:
         (recorded.parent / "dvc.lock").unlink()
     assert ckpt.dataset_fingerprint(recorded.name)["meta_sha256"] == first["meta_sha256"]
+
+
+def test_a_checkpoint_from_before_the_state_keys_loads_and_acts_the_same(trained, tmp_path):
+    old = tmp_path / "old"
+    shutil.copytree(trained["diffusion"], old)
+    config = json.loads((old / ckpt.CONFIG).read_text())
+    for key in ckpt.ADDED_POLICY_KEYS:
+        del config["policy"][key]
+    (old / ckpt.CONFIG).write_text(json.dumps(config))
+    obs = {"observation.state": torch.randn(3, 4), "observation.images.top": torch.rand(3, 3, 32, 32)}
+    now = ckpt.load_policy(trained["diffusion"]).predict_action_chunk(obs, torch.Generator().manual_seed(7))
+    before = ckpt.load_policy(old).predict_action_chunk(obs, torch.Generator().manual_seed(7))
+    assert torch.equal(now, before)
+    assert ckpt.read_config(old)["policy"]["state"] is True
