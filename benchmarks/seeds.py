@@ -11,6 +11,8 @@ the same `eval.seed` episodes for every row, so seeds and policies are paired. A
 side, each with one torch thread (two default-threaded trainings on 2 cores oversubscribe). Words
 after `--` are Hydra overrides for both commands (e.g. env.episode_seconds=8). Writes
 `<out>/seeds.json` and prints a Markdown table; `--table-only` tabulates the finished pairs.
+`--checkpoints <earlier out>/checkpoints` trains nothing and evaluates that run's checkpoints, so an
+inference setting is compared on the same trained policies (e.g. `-- eval.n_action_steps=32`).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from robo.eval.metrics import wilson_interval
 def run_pair(args: argparse.Namespace, policy: str, seed: int) -> dict:
     out = Path(args.out)
     name = f"{policy}_s{seed}"
-    ckpt, evaluation = out / "checkpoints" / name, out / "eval" / name
+    ckpt, evaluation = Path(args.checkpoints or out / "checkpoints") / name, out / "eval" / name
     metrics = evaluation / "metrics.json"
     timing = out / "timing" / f"{name}.json"
     threads = 1 if args.jobs > 1 else args.threads
@@ -42,15 +44,18 @@ def run_pair(args: argparse.Namespace, policy: str, seed: int) -> dict:
         timing.parent.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
         with open(log, "w") as fh:
-            subprocess.run([sys.executable, "-m", "robo", "train", *common, f"train.seed={seed}",
-                            f"train.threads={threads}", f"paths.checkpoint={ckpt}",
-                            f"paths.training={out / 'train' / name}"], stdout=fh, stderr=subprocess.STDOUT, check=True)
+            if args.checkpoints is None:
+                subprocess.run([sys.executable, "-m", "robo", "train", *common, f"train.seed={seed}",
+                                f"train.threads={threads}", f"paths.checkpoint={ckpt}",
+                                f"paths.training={out / 'train' / name}"], stdout=fh, stderr=subprocess.STDOUT,
+                               check=True)
             t1 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "robo", "eval", *common, f"paths.checkpoint={ckpt}",
                             f"paths.evaluation={evaluation}", f"eval.episodes={args.episodes}", "eval.videos=0",
                             "eval.ablations=[]", f"eval.workers={1 if args.jobs > 1 else 2}"],
                            stdout=fh, stderr=subprocess.STDOUT, check=True)
-        timing.write_text(json.dumps({"train_s": t1 - t0, "eval_s": time.perf_counter() - t1}))
+        trained = {"train_s": t1 - t0} if args.checkpoints is None else {}
+        timing.write_text(json.dumps({**trained, "eval_s": time.perf_counter() - t1}))
     m = json.loads(metrics.read_text())
     t = json.loads(timing.read_text()) if timing.is_file() else {}
     return {"policy": policy, "seed": seed, "success_rate": m["success_rate"], "episodes": m["episodes"],
@@ -91,6 +96,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2, help="torch threads with --jobs 1")
     ap.add_argument("--table-only", action="store_true", help="tabulate the finished pairs, run nothing")
+    ap.add_argument("--checkpoints", default=None,
+                    help="evaluate the checkpoints of an earlier run (its <out>/checkpoints) instead of training")
     args = ap.parse_args(argv)
     args.overrides = overrides
     pairs = [(p, s) for s in args.seeds for p in args.policies]

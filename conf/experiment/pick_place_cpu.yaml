@@ -20,12 +20,21 @@ pipeline:
   deployed: [act, diffusion]             # the best one here, and the one with real-time chunking
 # Half-width camera encoders ([16, 32, 64] instead of [32, 64, 128]): diffusion's step on two
 # 96x96 cameras drops from 0.41 s to 0.22 s here, which buys 3000 steps for each policy.
+# Each chunked policy executes its whole chunk before predicting the next. On the same checkpoints,
+# against half chunks: act 67% -> 93% (32 of 32 instead of 16), diffusion 34% -> 50% and flow
+# 18% -> 36% (15 of 15 instead of 8), over 3 training seeds. Diffusion and flow also predict 32
+# steps as act does: 31 of 31 executed, diffusion 80% and flow 54% at training seed 0 (README).
 policies:
   bc:
     vision: {channels: [16, 32, 64]}
   act:
+    n_action_steps: 32
     vision: {channels: [16, 32, 64]}
   diffusion:
+    horizon: 32
+    n_action_steps: 31
     vision: {channels: [16, 32, 64]}
   flow:
+    horizon: 32
+    n_action_steps: 31
     vision: {channels: [16, 32, 64]}

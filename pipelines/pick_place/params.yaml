@@ -273,7 +273,7 @@ policies:
     name: act
     n_obs_steps: 1
     horizon: 32
-    n_action_steps: 16
+    n_action_steps: 32
     cameras: null
     normalization:
       STATE: mean_std
@@ -315,8 +315,8 @@ policies:
   diffusion:
     name: diffusion
     n_obs_steps: 2
-    horizon: 16
-    n_action_steps: 8
+    horizon: 32
+    n_action_steps: 31
     cameras: null
     normalization:
       STATE: min_max
@@ -362,8 +362,8 @@ policies:
   flow:
     name: flow
     n_obs_steps: 2
-    horizon: 16
-    n_action_steps: 8
+    horizon: 32
+    n_action_steps: 31
     cameras: null
     normalization:
       STATE: min_max
