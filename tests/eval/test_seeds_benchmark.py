@@ -63,3 +63,25 @@ def test_table_only_leaves_unfinished_pairs_alone(tmp_path, monkeypatch):
     seeds.main()
     summary = json.loads((tmp_path / "seeds.json").read_text())["summary"]
     assert [(s["policy"], s["seeds"], s["pooled"]) for s in summary] == [("flow", [0], [25, 50])]
+
+
+def test_checkpoints_of_an_earlier_run_are_evaluated_not_retrained(tmp_path, monkeypatch):
+    seeds = load_seeds()
+    earlier, out = tmp_path / "earlier" / "checkpoints", tmp_path / "whole"
+    commands = []
+
+    def fake_run(cmd, **kwargs):
+        commands.append(cmd)
+        folder = Path(next(a for a in cmd if a.startswith("paths.evaluation=")).split("=", 1)[1])
+        folder.mkdir(parents=True)
+        (folder / "metrics.json").write_text(json.dumps({"success_rate": 0.9, "episodes": 50, "failure_modes": {}}))
+
+    monkeypatch.setattr(subprocess, "run", fake_run)
+    monkeypatch.setattr(sys, "argv", ["seeds.py", "--params", "p.yaml", "--policies", "act", "--seeds", "0", "1",
+                                      "--out", str(out), "--checkpoints", str(earlier), "--",
+                                      "eval.n_action_steps=32"])
+    seeds.main()
+    assert [cmd[3] for cmd in commands] == ["eval", "eval"]  # python -m robo eval: no training
+    assert f"paths.checkpoint={earlier / 'act_s1'}" in commands[1]
+    assert "eval.n_action_steps=32" in commands[0]
+    assert "train_s" not in json.loads((out / "timing" / "act_s0.json").read_text())
