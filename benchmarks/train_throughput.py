@@ -10,8 +10,7 @@ writer (10 episodes x 120 frames, h264), and runs `robo.train.trainer.fit` — t
 `robo train` runs, on the batched loader — for a few steps per policy. Prints the median of
 `--runs` runs; data wait = time the loop blocked on the next batch over the whole step time.
 `--root DIR` trains on an existing dataset instead (e.g. the 480x640 one benchmarks/dataset_loader.py
---size writes), `--resize HxW` sets policy.vision.resize, `--loader stream` train.loader.mode and `--plain-layout`
-feeds the camera encoders NCHW frames instead of channels-last ones. Any other Hydra
+--size writes), `--resize HxW` sets policy.vision.resize and `--loader stream` train.loader.mode. Any other Hydra
 override follows `--set`, e.g. `--set policies.diffusion.n_obs_steps=1 'policies.diffusion.vision.crop=[84,84]'`.
 """
 
@@ -43,14 +42,8 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=None, help="an existing dataset (default: a synthetic one)")
     ap.add_argument("--resize", default=None, help="HxW: policy.vision.resize")
     ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", help="Hydra overrides of the preset")
-    ap.add_argument("--plain-layout", action="store_true",
-                    help="camera encoders on NCHW frames (robo.policy.vision.CHANNELS_LAST off): the reference")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    if args.plain_layout:
-        import robo.policy.vision
-
-        robo.policy.vision.CHANNELS_LAST = False
     cfg = validate(compose(([f"+experiment={args.experiment}"] if args.experiment else []) + args.set))
     cams = tuple(cfg.env.cameras)
     options = dataclasses.replace(typed(cfg.train), steps=args.steps, warmup_steps=1, log_every=max(1, args.steps // 4),

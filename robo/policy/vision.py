@@ -16,11 +16,6 @@ from torch import nn
 from robo.errors import RoboError
 from robo.policy.config import VisionConfig
 
-# Channels-last camera frames: oneDNN's CPU convolutions run faster on them for these small maps
-# (`benchmarks/train_throughput.py --plain-layout` measures the plain NCHW path beside it). The
-# values agree with NCHW to float rounding (tests/policy/test_components.py).
-CHANNELS_LAST = True
-
 
 def _norm(kind: str, channels: int) -> nn.Module:
     if kind == "batch":
@@ -129,8 +124,7 @@ class ImageEncoder(nn.Module):
         return x.gather(3, cols)
 
     def feature_map(self, x: torch.Tensor) -> torch.Tensor:
-        x = self.crop_images(x)
-        return self.backbone(x.contiguous(memory_format=torch.channels_last) if CHANNELS_LAST else x)
+        return self.backbone(self.crop_images(x))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return F.relu(self.out(self.pool(self.feature_map(x))))

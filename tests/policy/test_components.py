@@ -11,7 +11,6 @@ from robo_testing import vision
 from safetensors.torch import save_file
 
 from robo.errors import RoboError
-from robo.policy import vision as vision_module
 from robo.policy.noise import DDPMSchedule, flow_times, make_betas
 from robo.policy.unet import ConditionalUnet1D
 from robo.policy.unet_sampler import FastUNet, _Conv
@@ -67,23 +66,6 @@ def test_random_crop_in_training_centre_crop_in_eval():
     lefts = enc.crop_images(x)[:, 0, 0, 0]
     assert enc.crop_images(x).shape == (6, 3, 24, 24)
     assert len(set(lefts.tolist())) > 1  # each image its own crop
-
-
-def test_channels_last_encoder_agrees_with_the_plain_layout(monkeypatch):
-    torch.manual_seed(0)
-    enc = ImageEncoder(vision(channels=[8, 16], keypoints=4, feature_dim=8), (3, 32, 32))
-    x = torch.rand(4, 3, 32, 32)
-    fast = enc(x)
-    fast.sum().backward()
-    fast_grad = enc.backbone.conv1.weight.grad.clone()
-    assert enc.feature_map(x).is_contiguous(memory_format=torch.channels_last)
-    enc.zero_grad()
-    monkeypatch.setattr(vision_module, "CHANNELS_LAST", False)
-    assert enc.feature_map(x).is_contiguous()  # NCHW all the way
-    plain = enc(x)
-    plain.sum().backward()
-    assert torch.allclose(fast, plain, atol=1e-5)
-    assert torch.allclose(fast_grad, enc.backbone.conv1.weight.grad, rtol=1e-4, atol=1e-5)
 
 
 def padded(x: torch.Tensor) -> torch.Tensor:
