@@ -85,3 +85,22 @@ def test_checkpoints_of_an_earlier_run_are_evaluated_not_retrained(tmp_path, mon
     assert f"paths.checkpoint={earlier / 'act_s1'}" in commands[1]
     assert "eval.n_action_steps=32" in commands[0]
     assert "train_s" not in json.loads((out / "timing" / "act_s0.json").read_text())
+
+
+def test_paired_comparison_counts_episodes_gained_and_lost(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("paired", ROOT / "benchmarks" / "paired.py")
+    paired = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(paired)
+    assert paired.mcnemar_exact(0, 5) == pytest.approx(2 / 32)
+    assert paired.mcnemar_exact(3, 3) == 1.0
+    for name, wins in (("before", [1, 0, 0, 1]), ("after", [1, 1, 1, 0])):
+        (tmp_path / name).mkdir()
+        rows = [{"seed": 100 + i, "success": bool(w), "ablation": None} for i, w in enumerate(wins)]
+        rows.append({"seed": 100, "success": False, "ablation": "blank"})  # not an episode of the comparison
+        (tmp_path / name / "episodes.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    paired.main([str(tmp_path / "before"), str(tmp_path / "after")])
+    assert "2/4 -> 3/4, gained 2, lost 1, p = 1" in capsys.readouterr().out
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "episodes.jsonl").write_text(json.dumps({"seed": 7, "success": True}))
+    with pytest.raises(SystemExit, match="different episode seeds"):
+        paired.main([str(tmp_path / "before"), str(tmp_path / "other")])
