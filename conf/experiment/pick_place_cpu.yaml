@@ -23,7 +23,7 @@ pipeline:
 # Each chunked policy executes its whole chunk before predicting the next. On the same checkpoints,
 # against half chunks: act 67% -> 93% (32 of 32 instead of 16), diffusion 34% -> 50% and flow
 # 18% -> 36% (15 of 15 instead of 8), over 3 training seeds. Diffusion and flow also predict 32
-# steps as act does: 31 of 31 executed, diffusion 80% and flow 54% at training seed 0 (README).
+# steps as act does, 31 of 31 executed: diffusion 77% over 3 seeds, flow 54% and 86% at seeds 0, 1 (README).
 policies:
   bc:
     vision: {channels: [16, 32, 64]}
