@@ -5,6 +5,7 @@ videos: 3
 n_action_steps: null
 temporal_ensemble: null
 num_inference_steps: null  # these three: inference-only overrides of the checkpoint's (metrics.json "inference")
+rtc: false               # true: each chunk continues the previous one's unexecuted actions (README)
 instructions: both       # even episodes: the dataset's phrasings; odd: held-out ones
 ablations: [blank, swap] # also run with the instruction blanked / swapped for another task's
 ablation_episodes: 10

@@ -174,6 +174,7 @@ eval:
   n_action_steps: null
   temporal_ensemble: null
   num_inference_steps: null
+  rtc: false
   instructions: both
   ablations:
   - blank

@@ -20,6 +20,8 @@ class EvalConfig(Schema):
                                                "null: off")
     num_inference_steps: Optional[int] = param("denoising (diffusion) or Euler (flow, vla) steps per chunk; "
                                                "null: the checkpoint's", min=1)
+    rtc: bool = param("real-time chunking without delay: each chunk continues the actions the previous one "
+                      "left unexecuted (diffusion, flow, vla; with n_action_steps below the chunk)")
     instructions: str = param("the phrasings eval instructs with (env.instructions / heldout_instructions): "
                               "seen | heldout | both (alternating by episode)", choices=("seen", "heldout", "both"))
     ablations: list[str] = param("instruction ablations eval also runs, on the first ablation_episodes seeds: "

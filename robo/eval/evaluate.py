@@ -95,6 +95,9 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
         if getattr(ecfg, key) is not None and field not in policy_cfg:
             raise RoboError(f"eval.{key}={getattr(ecfg, key)}: the {policy_cfg.get('name', 'checkpoint')} policy of "
                             f"{ckpt} has no {field}; leave eval.{key}=null")
+    if ecfg.rtc and "num_inference_steps" not in policy_cfg:  # the iterative samplers are the guidable ones
+        raise RoboError(f"eval.rtc=true: the {policy_cfg.get('name', 'checkpoint')} policy of {ckpt} has no real-time "
+                        "chunking (diffusion, flow and vla have); leave eval.rtc=false")
     from robo.robot import make_robot
 
     probe = make_env(env)
@@ -139,7 +142,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
             "camera_codec": codec,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
-            "num_inference_steps": ecfg.num_inference_steps,
+            "num_inference_steps": ecfg.num_inference_steps, "rtc": ecfg.rtc,
             "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
@@ -157,7 +160,8 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     metrics["policy"] = str(config["policy"].get("name", ckpt.name))
     # the inference-only settings the rollouts ran with, and which of them eval overrode
     overridden = [k for k, v in (("n_action_steps", ecfg.n_action_steps), ("num_inference_steps",
-                  ecfg.num_inference_steps), ("temporal_ensemble_coeff", ecfg.temporal_ensemble)) if v is not None]
+                  ecfg.num_inference_steps), ("temporal_ensemble_coeff", ecfg.temporal_ensemble),
+                  ("rtc", ecfg.rtc or None)) if v is not None]
     metrics["inference"] = {**execution, "overridden": ",".join(overridden)}
     atomic.write_json(out / "metrics.json", metrics)
     atomic.write_text(out / "episodes.jsonl", "".join(

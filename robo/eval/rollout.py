@@ -18,17 +18,21 @@ def _hand_xy(env: Any, state: np.ndarray) -> list[float] | None:
 
 
 def timed_chunks(policy: Any) -> list[float]:
-    """Time every predict_action_chunk call of `policy`; returns the list the times go to (ms)."""
+    """Time every chunk `policy` predicts (predict_action_chunk, predict_guided); returns the list
+    the times go to (ms)."""
     latencies: list[float] = []
-    predict = policy.predict_action_chunk
 
-    def wrapper(*args, **kwargs):
-        t0 = time.perf_counter()
-        out = predict(*args, **kwargs)
-        latencies.append((time.perf_counter() - t0) * 1000.0)
-        return out
+    def timed(predict):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = predict(*args, **kwargs)
+            latencies.append((time.perf_counter() - t0) * 1000.0)
+            return out
+        return wrapper
 
-    policy.predict_action_chunk = wrapper
+    policy.predict_action_chunk = timed(policy.predict_action_chunk)
+    if hasattr(policy, "predict_guided"):  # real-time chunking's chunks (eval.rtc)
+        policy.predict_guided = timed(policy.predict_guided)
     return latencies
 
 
@@ -186,7 +190,7 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
     policy.set_execution(n_action_steps=args.get("n_action_steps"),
                          temporal_ensemble_coeff=args.get("temporal_ensemble"),
-                         num_inference_steps=args.get("num_inference_steps"))
+                         num_inference_steps=args.get("num_inference_steps"), rtc=args.get("rtc") or None)
     latencies = timed_chunks(policy)
     out = []
     for job in args["jobs"]:

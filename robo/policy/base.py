@@ -100,6 +100,7 @@ class Policy(nn.Module):
                 self.image_encoder.load_pretrained(config.vision.pretrained)
         self._obs_history: deque | None = None
         self._action_queue: deque = deque()
+        self._rtc, self._leftover = False, None  # serving option (set_execution) and what a chunk left
 
     # ---- sizes ---------------------------------------------------------------------------------
     @property
@@ -232,11 +233,16 @@ class Policy(nn.Module):
             self.train(was_training)
 
     def set_execution(self, n_action_steps: int | None = None, temporal_ensemble_coeff: float | None = None,
-                      num_inference_steps: int | None = None) -> None:
+                      num_inference_steps: int | None = None, rtc: bool | None = None) -> None:
         """Change inference-only settings at serving time (e.g. eval options), without retraining:
-        actions executed per chunk, ACT's temporal ensembling, denoising / Euler steps."""
+        actions executed per chunk, ACT's temporal ensembling, denoising / Euler steps, and `rtc`:
+        each new chunk continues the actions the previous one had left (policies with predict_guided)."""
         import dataclasses
 
+        if rtc is not None:
+            if rtc and not hasattr(self, "predict_guided"):
+                raise RoboError(f"rtc: {self.name} has no real-time chunking (diffusion, flow and vla have)")
+            self._rtc = bool(rtc)
         changes = {}
         if n_action_steps is not None:
             if not 1 <= n_action_steps <= self.chunk_length:
@@ -263,7 +269,10 @@ class Policy(nn.Module):
     def execution(self) -> dict:
         """The inference-only settings in force (what eval records with its metrics)."""
         keys = ("n_action_steps", "num_inference_steps", "temporal_ensemble_coeff")
-        return {k: getattr(self.config, k) for k in keys if hasattr(self.config, k)}
+        out = {k: getattr(self.config, k) for k in keys if hasattr(self.config, k)}
+        if hasattr(self, "predict_guided"):
+            out["rtc"] = self._rtc
+        return out
 
     def execution_changed(self) -> None:
         """Hook: rebuild what derives from the inference settings (e.g. a sampling plan)."""
@@ -272,6 +281,7 @@ class Policy(nn.Module):
         """Forget the observation history and queued actions (call at each episode start)."""
         self._obs_history = None
         self._action_queue.clear()
+        self._leftover = None
 
     def _push_obs(self, obs: Mapping[str, Any]) -> dict[str, Any]:
         """Add one frame to the history; the window of the last n_obs_steps frames."""
@@ -290,6 +300,11 @@ class Policy(nn.Module):
         """(B, A): the next action; predicts a chunk when the queue of n_action_steps is empty."""
         window = self._push_obs(obs)
         if not self._action_queue:
-            chunk = self.predict_action_chunk(window, generator)
-            self._action_queue.extend(chunk[:, : self.config.n_action_steps].unbind(1))
+            if self._rtc and self._leftover is not None:  # delay 0: nothing runs while it is computed
+                chunk = self.predict_guided(window, self._leftover, 0, generator)
+            else:
+                chunk = self.predict_action_chunk(window, generator)
+            n = self.config.n_action_steps
+            self._action_queue.extend(chunk[:, :n].unbind(1))
+            self._leftover = chunk[:, n:] if n < chunk.shape[1] else None
         return self._action_queue.popleft()

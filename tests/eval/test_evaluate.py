@@ -60,6 +60,8 @@ def test_eval_overrides_inference_settings_and_records_them(trained):
     assert plain["overridden"] == "" and plain["n_action_steps"] != 2
     with pytest.raises(RoboError, match=r"eval.num_inference_steps=4: the bc policy .* has no num_inference_steps"):
         evaluate(tmp, cfg, tmp / "bad", num_inference_steps=4)
+    with pytest.raises(RoboError, match=r"eval.rtc=true: the bc policy .* has no real-time chunking"):
+        evaluate(tmp, cfg, tmp / "bad", rtc=True)
 
 
 def test_a_failed_eval_leaves_the_previous_evaluation_whole(trained, monkeypatch):

@@ -134,6 +134,35 @@ def test_set_execution_changes_the_denoising_steps_without_retraining(name):
         make_policy(tiny_policy("act", cameras=[]), FEATS, table_stats(FEATS)).set_execution(num_inference_steps=2)
 
 
+@pytest.mark.parametrize("name", ["diffusion", "flow"])
+def test_rtc_continues_the_actions_a_chunk_left(name, monkeypatch):
+    policy = make_policy(tiny_policy(name, cameras=[], n_action_steps=3), FEATS, table_stats(FEATS))
+    first = policy.predict_action_chunk({"observation.state": torch.zeros(1, 4)})
+    guided, real = [], policy.predict_guided
+    monkeypatch.setattr(policy, "predict_action_chunk", lambda obs, generator=None: first)
+
+    def spy(obs, prefix, delay, generator=None):
+        guided.append((prefix.clone(), delay))
+        return real(obs, prefix, delay, generator)
+
+    monkeypatch.setattr(policy, "predict_guided", spy)
+    obs = {"observation.state": torch.zeros(1, 4)}
+    for _ in range(4):
+        policy.select_action(obs)
+    assert guided == []  # off unless asked
+    policy.set_execution(rtc=True)
+    assert policy.execution()["rtc"] is True
+    actions = [policy.select_action(obs) for _ in range(4)]
+    assert len(guided) == 1 and guided[0][1] == 0  # the second chunk, nothing executed meanwhile
+    assert torch.equal(guided[0][0], first[:, 3:])  # continuing what the first chunk left unexecuted
+    assert torch.equal(actions[0], first[:, 0])
+    policy.reset()
+    policy.select_action(obs)
+    assert len(guided) == 1  # a new episode starts from a plain chunk
+    with pytest.raises(RoboError, match="no real-time chunking"):
+        make_policy(tiny_policy("act", cameras=[]), FEATS, table_stats(FEATS)).set_execution(rtc=True)
+
+
 @pytest.mark.parametrize("mode", ["mean_std", "min_max"])
 def test_normalizer_round_trip(mode):
     feats = {"observation.state": {"dtype": "float32", "shape": [3]}}
