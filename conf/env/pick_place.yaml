@@ -18,3 +18,4 @@ cube_size: 0.03
 bin_center: [0.1, -0.16]
 bin_jitter: [0.01, 0.01]
 expert_speed: 1.0
+expert_roll_noise: 0.0

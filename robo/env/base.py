@@ -99,6 +99,11 @@ class MujocoTask(gym.Env):
         and what the task tracked during it; None: this task does not classify its failures."""
         return None
 
+    def episode_details(self) -> dict[str, Any]:
+        """Figures of the episode just run that explain its outcome beyond the failure mode (eval
+        writes them to episodes.jsonl); {}: none for this task."""
+        return {}
+
     def instruction_choices(self) -> dict[str, list[str]]:
         """The values each instruction field can take in this task (e.g. {"expert_side": ["left",
         "right"]}): eval's swapped-instruction ablation tells the policy another of them."""

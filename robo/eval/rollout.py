@@ -169,6 +169,7 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         "return": total,
         "length": steps,
         "chunk_latency_ms": list(latencies),
+        **env.episode_details(),
         "hand_path": path,
     }
 

@@ -18,6 +18,8 @@ class PickPlaceConfig(TaskConfig):
     bin_center: list[float] = param("bin centre (m)")
     bin_jitter: list[float] = param("bin drawn uniformly within +- this around the centre (m)")
     expert_speed: float = param("expert: speed factor of its motions (2 = twice as fast)", min=0.01)
+    expert_roll_noise: float = param("expert: std of a random offset to its grasp roll (rad), drawn per demo: "
+                                     "demonstrations then grasp off the cube's axis and carry it so", min=0.0)
 
     def check(self) -> None:
         for key in ("cube_x", "cube_y", "cube_yaw", "bin_center", "bin_jitter"):

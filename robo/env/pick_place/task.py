@@ -164,13 +164,30 @@ class ArmTask(MujocoTask):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._max_lift = 0.0
+        self._held_widths: list[float] = []  # finger opening at each step the lifted cube was held
+        self._released_at: int | None = None
         return super().reset(seed=seed, options=options)
 
     def step(self, action):
         out = super().step(action)
-        qadr, _ = self.watched_cube()
-        self._max_lift = max(self._max_lift, float(self.data.qpos[qadr + 2]) - self.cfg.cube_size / 2)
+        qadr, geom = self.watched_cube()
+        lift = float(self.data.qpos[qadr + 2]) - self.cfg.cube_size / 2
+        self._max_lift = max(self._max_lift, lift)
+        if self._released_at is None and self._max_lift >= LIFTED:
+            if self.touches_fingers(geom):
+                if lift >= LIFTED:
+                    self._held_widths.append(float(self.data.qpos[self._finger_r_adr]))
+            else:
+                self._released_at = self._step
         return out
+
+    def episode_details(self) -> dict:
+        """held_width: the median finger opening (m, each side) while the lifted cube was held, which
+        is wider than half the cube's edge when it is held across its diagonal; released_at: the
+        step it first left the fingers after the lift (None: never)."""
+        widths = self._held_widths
+        return {"held_width": round(float(np.median(widths)), 5) if widths else None,
+                "released_at": self._released_at}
 
     def failure_mode(self) -> str:
         """fell_off_table | missed_grasp (never lifted 2 cm) | held_at_timeout | dropped (lifted,
@@ -264,18 +281,24 @@ class PickPlaceExpert:
         # let go with the cube's bottom 1.5 cm above the wall: a release a little off centre
         # still falls inside, where one level with the wall top catches on it
         drop_z = BIN_HEIGHT + 0.015 + self.env.cfg.cube_size / 2 + 0.005
-        self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z)
+        noise = float(self.env.cfg.expert_roll_noise)
+        # Off-axis grasps, as a policy's imprecise roll makes them: the cube is held across its
+        # diagonal (fingers wider apart than in any exact grasp) and the demo still carries it.
+        offset = float(rng.normal(0.0, noise)) if noise > 0 and rng is not None else 0.0
+        self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z, offset)
+        if noise > 0:
+            self.metadata["roll_offset"] = round(offset, 6)
 
-    def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float) -> None:
+    def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float, roll_offset: float = 0.0) -> None:
         """Pick the cube at `cube` (x, y; turned by yaw), let go of it over `place` with the grip
-        site at height drop_z."""
+        site at height drop_z; `roll_offset` (rad) turns the grasp off the cube's axis."""
         env, c = self.env, self.env.cfg
         grasp_z = c.cube_size / 2 + 0.005
         carry_z = 0.10
         pan_cube = np.arctan2(cube[1], cube[0])
         # The cube is symmetric every quarter turn: grasp with the smallest wrist roll.
         k = np.round((pan_cube - yaw) / (np.pi / 2))
-        grasp_yaw = yaw + k * np.pi / 2
+        grasp_yaw = yaw + k * np.pi / 2 + roll_offset
         place_yaw = grasp_yaw + np.arctan2(place[1], place[0]) - pan_cube  # same roll there
         q = env.home[: len(ARM)].copy()
         p0, _ = self.ik.forward(q)
