@@ -1,9 +1,13 @@
 # @package _global_
-# pick_place with both cameras, sized for a 2-core CPU (about 40 minutes end to end here).
+# pick_place with both cameras, sized for a 2-core CPU (dvc repro took 35 minutes here; README).
 # Composed into pipelines/pick_place/params.yaml by:
 #   robo compose +experiment=pick_place_cpu -o pipelines/pick_place/params.yaml
 defaults:
   - override /env: pick_place
+env:
+  # The demos grasp up to ~30 degrees off the cube's axis and still carry it (std 0.5 rad): a
+  # policy's imprecise roll then leads to a grasp the data shows, not to letting go (README).
+  expert_roll_noise: 0.5
 paths:
   root: pipelines/pick_place/data       # inside the pipeline's own DVC project (robo pipeline pick_place)
   reports: pipelines/pick_place/reports
@@ -23,7 +27,8 @@ pipeline:
 # Each chunked policy executes its whole chunk before predicting the next. On the same checkpoints,
 # against half chunks: act 67% -> 93% (32 of 32 instead of 16), diffusion 34% -> 50% and flow
 # 18% -> 36% (15 of 15 instead of 8), over 3 training seeds. Diffusion and flow also predict 32
-# steps as act does, 31 of 31 executed: diffusion 77% over 3 seeds, flow 54% and 86% at seeds 0, 1 (README).
+# steps as act does, 31 of 31 executed: diffusion 77%, flow 58% over 3 seeds; with the off-axis
+# demos above, diffusion 98% and flow 90% over 3 seeds (README, fourth round).
 policies:
   bc:
     vision: {channels: [16, 32, 64]}

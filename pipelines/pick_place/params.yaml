@@ -48,7 +48,7 @@ env:
   - 0.01
   - 0.01
   expert_speed: 1.0
-  expert_roll_noise: 0.0
+  expert_roll_noise: 0.5
 robot:
   name: sim
   id: sim_arm_0
