@@ -173,6 +173,10 @@ class AlohaTransferCubeEnv(gym.Env):
             feats[image_key(cam)] = video_feature(self.height, self.width)
         return feats
 
+    def episode_details(self) -> dict[str, Any]:
+        """Nothing beyond the failure mode for this task (the robo env interface's hook)."""
+        return {}
+
     def failure_mode(self) -> str | None:
         return None if self._success else FAILURE_MODES.get(int(self._best), "missed_grasp")
 

@@ -229,6 +229,10 @@ class MetaWorldEnv(gym.Env):
             return None
         return {"goal": goal_phrase(self._name)} if self._success else {}
 
+    def episode_details(self) -> dict[str, Any]:
+        """Nothing beyond the failure mode for this task (the robo env interface's hook)."""
+        return {}
+
     def failure_mode(self) -> str | None:
         return None  # Meta-World reports success only
 
