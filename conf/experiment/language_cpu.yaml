@@ -6,6 +6,8 @@
 defaults:
   - /policy@policies.flow_task_id: flow
   - override /env: pick_place_multi
+env:
+  expert_roll_noise: 0.5  # demos that grasp off the cube's axis, as the pick_place preset (README)
 paths:
   root: pipelines/language/data       # inside the pipeline's own DVC project (robo pipeline language)
   reports: pipelines/language/reports
@@ -20,12 +22,19 @@ eval:
   camera_codec: true      # frames as training decoded them: +9 and +11.5 points for act here (README)
 pipeline:
   policies: [vla, flow_task_id, flow]
-# Half-width camera encoders, as the pick_place CPU preset.
+# Half-width camera encoders, and 32-step chunks executed but for the last step, as the pick_place
+# CPU preset (there: half chunks lost the cube at the chunk boundaries; README).
 policies:
   vla:
+    horizon: 32
+    n_action_steps: 31
     vision: {channels: [16, 32, 64]}
   flow_task_id:
+    horizon: 32
+    n_action_steps: 31
     vision: {channels: [16, 32, 64]}
     task_words: [red, green, blue, left, right]   # = env.objects + env.targets
   flow:
+    horizon: 32
+    n_action_steps: 31
     vision: {channels: [16, 32, 64]}

@@ -60,6 +60,7 @@ env:
   cube_size: 0.03
   cube_spacing: 0.065
   expert_speed: 1.0
+  expert_roll_noise: 0.5
 robot:
   name: sim
   id: sim_arm_0
@@ -373,8 +374,8 @@ policies:
   flow:
     name: flow
     n_obs_steps: 2
-    horizon: 16
-    n_action_steps: 8
+    horizon: 32
+    n_action_steps: 31
     cameras: null
     normalization:
       STATE: min_max
@@ -420,8 +421,8 @@ policies:
   vla:
     name: vla
     n_obs_steps: 1
-    horizon: 16
-    n_action_steps: 8
+    horizon: 32
+    n_action_steps: 31
     cameras: null
     normalization:
       STATE: min_max
@@ -470,8 +471,8 @@ policies:
   flow_task_id:
     name: flow
     n_obs_steps: 2
-    horizon: 16
-    n_action_steps: 8
+    horizon: 32
+    n_action_steps: 31
     cameras: null
     normalization:
       STATE: min_max

@@ -43,6 +43,26 @@ def test_expert_puts_the_named_cube_on_the_named_pad():
     assert {o for o, _ in goals} == {"red", "green", "blue"} and {t for _, t in goals} == {"left", "right"}
 
 
+def test_roll_noise_turns_the_named_cubes_grasp_and_the_expert_still_places_it():
+    exact = make_env(preset("env", "pick_place_multi", cameras=[]))
+    noisy = make_env(preset("env", "pick_place_multi", cameras=[], expert_roll_noise=0.5))
+    offsets = []
+    for seed in range(4):
+        obs, info = exact.reset(seed=seed)
+        plain = exact.expert()
+        plain.reset(obs, info, np.random.default_rng(seed))
+        assert "roll_offset" not in plain.metadata
+        info = play(noisy, seed)
+        assert info["is_success"], seed
+        obs, info = noisy.reset(seed=seed)
+        expert = noisy.expert()
+        expert.reset(obs, info, np.random.default_rng(seed))
+        offset = expert.metadata["roll_offset"]
+        assert abs(expert.metadata["grasp_yaw"] - plain.metadata["grasp_yaw"] - offset) < 1e-5
+        offsets.append(offset)
+    assert max(abs(o) for o in offsets) > 0.1  # drawn, not zero
+
+
 def test_an_expert_sent_to_another_cube_fails_early():
     env = make_env(preset("env", "pick_place_multi", cameras=[]))
     for seed in (0, 1):

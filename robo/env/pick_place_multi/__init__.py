@@ -42,6 +42,8 @@ class PickPlaceMultiConfig(TaskConfig):
     cube_spacing: float = param("least distance between cube centres at the start (m): the open "
                                 "gripper fits between them", min=0.0)
     expert_speed: float = param("expert: speed factor of its motions (2 = twice as fast)", min=0.01)
+    expert_roll_noise: float = param("expert: std of a random offset to its grasp roll (rad), drawn per demo "
+                                     "(as pick_place's)", min=0.0)
 
     def check(self) -> None:
         for key in ("target_jitter", "cube_x", "cube_y", "cube_yaw"):
