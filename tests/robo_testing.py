@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import subprocess
@@ -12,8 +13,8 @@ from robo.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 
-__all__ = ["ROOT", "TINY_VISION", "clone_project", "config", "copy_project", "git", "preset", "robo", "robo_cmd",
-           "run_stage", "sigint_default", "tiny_policy", "vision"]
+__all__ = ["ROOT", "TINY_VISION", "clone_project", "config", "copy_project", "git", "load_benchmark", "preset", "robo",
+           "robo_cmd", "run_stage", "sigint_default", "tiny_policy", "vision"]
 
 TINY_VISION = {"channels": [8, 16], "keypoints": 8, "feature_dim": 16}
 TINY = {
@@ -25,6 +26,14 @@ TINY = {
     "vla": dict(dim_model=32, n_heads=2, dim_feedforward=64, n_prefix_layers=1, n_expert_layers=1, image_grid=2,
                 horizon=8, n_action_steps=4),
 }
+
+
+def load_benchmark(name: str):
+    """The script benchmarks/<name>.py as a module (the benchmarks are scripts, not a package)."""
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def tiny_policy(name: str, **values):

@@ -3,16 +3,11 @@ benchmarks/grasp_flip.py table bins by is the expert's own."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
-from robo_testing import preset
+from robo_testing import load_benchmark, preset
 
 from robo.env import make_env
 from robo.env.pick_place.task import GRIP_CLOSED, GRIP_OPEN
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def planned(env, seed: int):
@@ -38,9 +33,7 @@ def test_the_arm_keeps_moving_from_the_grasp_until_the_release():
 
 
 def test_the_flip_distance_is_where_the_experts_grasp_roll_jumps():
-    spec = importlib.util.spec_from_file_location("grasp_flip", ROOT / "benchmarks" / "grasp_flip.py")
-    flip = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(flip)
+    flip = load_benchmark("grasp_flip")
     assert flip.flip_distance([0.2, 0.0], np.radians(45)) == np.float64(0.0)
     assert abs(flip.flip_distance([0.2, 0.0], np.radians(30)) - 15) < 1e-9
     assert abs(flip.flip_distance([0.2, 0.0], 0.0) - 45) < 1e-9

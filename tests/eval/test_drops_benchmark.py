@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from robo_testing import load_benchmark
 
 
 def load_drops():
-    spec = importlib.util.spec_from_file_location("drops_benchmark", ROOT / "benchmarks" / "drops.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("drops")
 
 
 def write_eval(folder: Path, episodes: list[dict], chunk: int = 31) -> Path:

@@ -2,24 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from robo_testing import load_benchmark
 
 from robo.eval.metrics import wilson_interval
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 def load_seeds():
-    spec = importlib.util.spec_from_file_location("seeds_benchmark", ROOT / "benchmarks" / "seeds.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("seeds")
 
 
 def write_pair(out: Path, policy: str, seed: int, rate: float, modes: dict, episodes: int = 50) -> None:
@@ -88,9 +83,7 @@ def test_checkpoints_of_an_earlier_run_are_evaluated_not_retrained(tmp_path, mon
 
 
 def test_paired_comparison_counts_episodes_gained_and_lost(tmp_path, capsys):
-    spec = importlib.util.spec_from_file_location("paired", ROOT / "benchmarks" / "paired.py")
-    paired = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(paired)
+    paired = load_benchmark("paired")
     assert paired.mcnemar_exact(0, 5) == pytest.approx(2 / 32)
     assert paired.mcnemar_exact(3, 3) == 1.0
     for name, wins in (("before", [1, 0, 0, 1]), ("after", [1, 1, 1, 0])):
