@@ -1,7 +1,7 @@
 # @package _global_
 # Language-conditioned multi-object pick-and-place (pipelines/language/): vla against two controls,
 # flow told the task as a one-hot of its words (no language model) and flow told nothing.
-# Sized for a 2-core CPU (goal: under an hour end to end). Composed by:
+# Sized for a 2-core CPU: dvc repro took 44 minutes here (README). Composed by:
 #   robo compose +experiment=language_cpu -o pipelines/language/params.yaml
 defaults:
   - /policy@policies.flow_task_id: flow

@@ -26,7 +26,8 @@ def _rate(episodes: Sequence[dict[str, Any]], key: str) -> float | None:
 
 def _instruction_figures(episodes: Sequence[dict[str, Any]], suffix: str = "") -> dict[str, float]:
     out = {}
-    for name, key in (("instruction_following_rate", "followed"), ("wrong_object_rate", "wrong_object")):
+    for name, key in (("instruction_following_rate", "followed"), ("wrong_object_rate", "wrong_object"),
+                      ("reached_instructed_rate", "reached_instructed")):
         rate = _rate(episodes, key)
         if rate is not None:
             out[name + suffix] = rate

@@ -29,6 +29,7 @@ EXTRA = [
     ("follows instruction", lambda r: r.get("instruction_following_rate")),
     ("success, held-out phrasings", lambda r: r.get("success_rate_heldout")),
     ("wrong object", lambda r: r.get("wrong_object_rate")),
+    ("reaches the named object", lambda r: r.get("reached_instructed_rate")),
     ("follows, instruction blanked", lambda r: r.get("ablation_blank", {}).get("instruction_following_rate")),
     ("follows a swapped instruction", lambda r: r.get("ablation_swap", {}).get("instruction_following_rate")),
 ]

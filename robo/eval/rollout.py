@@ -156,6 +156,10 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
             if "object" in instructed:  # it handled an object, and not the one it was told
                 wrong_object = realised.get("object") not in (None, instructed["object"])
     asked = sorted(env.instruction_choices()) if instructed is not None else []
+    details = env.episode_details()
+    reached_instructed = None  # came down to the named object (grasped or not): tasks with a `reached`
+    if instructed is not None and "object" in instructed and "reached" in details:
+        reached_instructed = details["reached"] == instructed["object"]
     return {
         "seed": seed,
         "instruction": task,
@@ -163,13 +167,14 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         "realised": realised,
         "followed": followed,
         "wrong_object": wrong_object,
+        "reached_instructed": reached_instructed,
         "success": bool(info.get("is_success")),
         "failure_mode": None if info.get("is_success") else env.failure_mode(),
         "collision": info.get("collision"),
         "return": total,
         "length": steps,
         "chunk_latency_ms": list(latencies),
-        **env.episode_details(),
+        **details,
         "hand_path": path,
     }
 

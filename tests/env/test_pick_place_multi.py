@@ -75,6 +75,7 @@ def test_an_expert_sent_to_another_cube_fails_early():
         realised = env.realised([])
         assert realised == {"object": other, "target": meta["target"]} and realised["object"] != meta["object"]
         assert env.failure_mode() == "wrong_object"
+        assert env.episode_details()["reached"] == other  # the cube it came down to
     # the right cube on the wrong pad is no success either
     _, info = env.reset(seed=2)
     meta = info["episode_metadata"]
@@ -83,6 +84,26 @@ def test_an_expert_sent_to_another_cube_fails_early():
     assert info["failure"] and not info["is_success"]
     assert env.realised([]) == {"object": meta["object"], "target": wrong_pad}
     assert env.failure_mode() == "wrong_target"
+
+
+def test_reached_names_the_cube_the_gripper_came_down_to_grasped_or_not():
+    env = make_env(preset("env", "pick_place_multi", cameras=[]))
+    info = play(env, 3)
+    assert info["is_success"] and env.episode_details()["reached"] == info["episode_metadata"]["object"]
+    # a gripper that never closes still came down to the cube: missed_grasp, but reached it
+    obs, info = env.reset(seed=4)
+    expert = env.expert()
+    expert.reset(obs, info, np.random.default_rng(4))
+    for _ in range(60):
+        action = np.array(expert.act(obs))
+        action[-1] = env.home[-1]
+        obs, *_ = env.step(action)
+    assert env.episode_details()["reached"] == info["episode_metadata"]["object"]
+    assert env.failure_mode() == "missed_grasp"
+    env.reset(seed=4)  # an arm that stays home reached nothing
+    for _ in range(10):
+        env.step(env.home)
+    assert env.episode_details()["reached"] is None
 
 
 def pixel(env, camera: str, point) -> tuple[int, int]:

@@ -21,6 +21,8 @@ from robo.errors import RoboError
 PAD_TOP = 0.002  # pads are drawn, not collided with: cubes rest on the table through them
 RELEASE = 0.006  # the expert lets go with the cube's bottom this high above the pad
 MOVED = 0.01  # realised(): a cube counts as moved beyond this distance from its start (m)
+REACH_Z = 0.06  # episode_details' `reached`: the grip site this low (m) is going for a cube ...
+REACH_XY = 0.02  # ... the one within this distance of it across the table (m), nearest first
 
 CUBE = """
     <body name="cube_{name}" pos="0 0 {ch}">
@@ -55,6 +57,28 @@ class PickPlaceMultiEnv(ArmTask):
         self._vadr = np.array([v for _, v in adr])
         self._start = np.zeros((len(self.objects), 3))
         self._goal = (0, 0)  # (cube, pad) indices
+        self._grip = self.mj_id(mujoco.mjtObj.mjOBJ_SITE, "grip")
+        self._reach = np.full(len(self.objects), np.inf)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._reach = np.full(len(self.objects), np.inf)  # nearest the low grip site came to each cube
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        out = super().step(action)
+        grip = self.data.site_xpos[self._grip]
+        if grip[2] < REACH_Z:
+            d = np.linalg.norm(self.cube_positions()[:, :2] - grip[:2], axis=1)
+            self._reach = np.minimum(self._reach, d)
+        return out
+
+    def episode_details(self) -> dict:
+        """pick_place's, and `reached`: the cube the gripper came down to (its grip site below
+        REACH_Z within REACH_XY of it; the nearest if several), None if none. It tells a policy
+        that goes for the named cube and misses the grasp from one that goes for another cube."""
+        i = int(np.argmin(self._reach))
+        reached = self.objects[i] if self._reach[i] < REACH_XY else None
+        return {**super().episode_details(), "reached": reached}
 
     # --- episode ------------------------------------------------------------------------------
     def _draw_cubes(self, rng: np.random.Generator) -> np.ndarray:
