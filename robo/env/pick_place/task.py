@@ -281,9 +281,8 @@ class PickPlaceExpert:
         # let go with the cube's bottom 1.5 cm above the wall: a release a little off centre
         # still falls inside, where one level with the wall top catches on it
         drop_z = BIN_HEIGHT + 0.015 + self.env.cfg.cube_size / 2 + 0.005
-        offset = self.roll_offset(rng)
-        self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z, offset)
-        self.record_roll_offset(offset)
+        self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z,
+                  self.roll_offset(rng))
 
     def roll_offset(self, rng: np.random.Generator | None) -> float:
         """The demo's grasp-roll offset (rad), N(0, env.expert_roll_noise); 0 without noise."""
@@ -291,11 +290,6 @@ class PickPlaceExpert:
         # diagonal (fingers wider apart than in any exact grasp) and the demo still carries it.
         noise = float(self.env.cfg.expert_roll_noise)
         return float(rng.normal(0.0, noise)) if noise > 0 and rng is not None else 0.0
-
-    def record_roll_offset(self, offset: float) -> None:
-        # after plan(), which starts the metadata afresh; no noise leaves it as it always was
-        if float(self.env.cfg.expert_roll_noise) > 0:
-            self.metadata["roll_offset"] = round(offset, 6)
 
     def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float, roll_offset: float = 0.0) -> None:
         """Pick the cube at `cube` (x, y; turned by yaw), let go of it over `place` with the grip
@@ -353,6 +347,8 @@ class PickPlaceExpert:
         self._plan = np.asarray(plan, dtype=np.float32)
         self._t = 0
         self.metadata = {"grasp_yaw": round(float(grasp_yaw), 6)}
+        if float(c.expert_roll_noise) > 0:  # demos drawn with noise say theirs; without, as before
+            self.metadata["roll_offset"] = round(float(roll_offset), 6)
         self.ik_error = worst
 
     def act(self, obs: dict) -> np.ndarray:

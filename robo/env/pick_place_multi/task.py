@@ -188,6 +188,5 @@ class PickPlaceMultiExpert(PickPlaceExpert):
         x, y, yaw = meta["cubes"][meta["object"]]
         # the grip site holds the cube 5 mm above its centre (pick_place's grasp height)
         drop_z = PAD_TOP + RELEASE + self.env.cfg.cube_size / 2 + 0.005
-        offset = self.roll_offset(rng)
-        self.plan(np.array([x, y]), float(yaw), np.asarray(meta["pads"][meta["target"]]), drop_z, offset)
-        self.record_roll_offset(offset)
+        self.plan(np.array([x, y]), float(yaw), np.asarray(meta["pads"][meta["target"]]), drop_z,
+                  self.roll_offset(rng))
