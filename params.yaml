@@ -89,6 +89,7 @@ policy:
   weight_decay: 1.0e-06
   mask_padding: false
   task_words: []
+  film: false
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -269,6 +270,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -306,6 +308,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: true
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -349,6 +352,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -396,6 +400,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -443,6 +448,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -454,6 +460,7 @@ policies:
     n_prefix_layers: 2
     n_expert_layers: 3
     image_grid: 4
+    keypoint_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

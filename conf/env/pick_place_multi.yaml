@@ -23,4 +23,5 @@ cube_yaw: [-0.785, 0.785]
 cube_size: 0.03
 cube_spacing: 0.065              # the open fingers reach 4 cm from the grasp centre
 expert_speed: 1.0
+environment_state: false         # true: + observation.environment_state, the cubes' and pads' poses
 expert_roll_noise: 0.0           # std (rad) of the expert's grasp-roll offset per demo (pick_place's option)

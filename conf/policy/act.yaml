@@ -20,6 +20,7 @@ lr: 5.0e-4              # short CPU runs; act_gpu: 1e-5 (the paper's)
 weight_decay: 1.0e-4
 mask_padding: true      # ACT's choice: padded steps past the episode end are not learnt
 task_words: []
+film: false            # true: the task conditions the camera encoder (FiLM)
 use_ema: false
 ema_power: 0.75
 ema_max_decay: 0.9999

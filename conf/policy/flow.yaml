@@ -20,6 +20,7 @@ lr: 1.0e-3              # short CPU runs; flow_gpu: 1e-4
 weight_decay: 1.0e-6
 mask_padding: false
 task_words: []          # e.g. [red, green, blue, left, right]: a task-id control (no language)
+film: false            # true: the task conditions the camera encoder (FiLM)
 use_ema: true
 ema_power: 0.75
 ema_max_decay: 0.9999

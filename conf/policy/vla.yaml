@@ -6,7 +6,7 @@ cameras: null
 normalization: {STATE: min_max, VISUAL: mean_std, ACTION: min_max}
 state: true            # false: cameras only
 state_noise: 0.0       # training-time noise on the normalised state (std)
-vision:                 # feature-map cells become tokens: keypoints and feature_dim are unused
+vision:                 # feature-map cells become tokens; keypoints, feature_dim: keypoint_tokens only
   channels: [32, 64, 128]
   blocks: 1
   norm: group
@@ -20,6 +20,7 @@ lr: 5.0e-4
 weight_decay: 1.0e-4
 mask_padding: false
 task_words: []
+film: false            # true: the task conditions the camera encoder (FiLM)
 use_ema: false
 ema_power: 0.75
 ema_max_decay: 0.9999
@@ -31,6 +32,7 @@ dim_feedforward: 256
 n_prefix_layers: 2
 n_expert_layers: 3
 image_grid: 4           # 4 x 4 tokens per camera
+keypoint_tokens: false  # true: + a spatial-softmax keypoint token per camera
 dropout: 0.0
 num_inference_steps: 10
 time_beta_alpha: 1.5    # SmolVLA / pi0: more weight on the noisy end

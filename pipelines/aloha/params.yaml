@@ -65,6 +65,7 @@ policy:
   weight_decay: 1.0e-06
   mask_padding: false
   task_words: []
+  film: false
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -239,6 +240,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -276,6 +278,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: true
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -319,6 +322,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -366,6 +370,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -413,6 +418,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -424,6 +430,7 @@ policies:
     n_prefix_layers: 2
     n_expert_layers: 3
     image_grid: 4
+    keypoint_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

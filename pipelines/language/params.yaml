@@ -96,6 +96,7 @@ policy:
   weight_decay: 1.0e-06
   mask_padding: false
   task_words: []
+  film: false
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -273,6 +274,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -310,6 +312,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: true
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -353,6 +356,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -400,6 +404,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -447,6 +452,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -458,6 +464,7 @@ policies:
     n_prefix_layers: 2
     n_expert_layers: 3
     image_grid: 4
+    keypoint_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5
@@ -502,6 +509,7 @@ policies:
     - blue
     - left
     - right
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999

@@ -77,6 +77,7 @@ policy:
   weight_decay: 1.0e-06
   mask_padding: false
   task_words: []
+  film: false
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -254,6 +255,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -291,6 +293,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: true
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -334,6 +337,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -381,6 +385,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -428,6 +433,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -439,6 +445,7 @@ policies:
     n_prefix_layers: 2
     n_expert_layers: 3
     image_grid: 4
+    keypoint_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5
@@ -488,6 +495,7 @@ policies:
     - button
     - peg
     - window
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999

@@ -84,6 +84,7 @@ policy:
   weight_decay: 1.0e-06
   mask_padding: false
   task_words: []
+  film: false
   use_ema: true
   ema_power: 0.75
   ema_max_decay: 0.9999
@@ -263,6 +264,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -300,6 +302,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: true
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -343,6 +346,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -390,6 +394,7 @@ policies:
     weight_decay: 1.0e-06
     mask_padding: false
     task_words: []
+    film: false
     use_ema: true
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -437,6 +442,7 @@ policies:
     weight_decay: 0.0001
     mask_padding: false
     task_words: []
+    film: false
     use_ema: false
     ema_power: 0.75
     ema_max_decay: 0.9999
@@ -448,6 +454,7 @@ policies:
     n_prefix_layers: 2
     n_expert_layers: 3
     image_grid: 4
+    keypoint_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

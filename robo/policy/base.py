@@ -95,7 +95,7 @@ class Policy(nn.Module):
                 raise RoboError(f"cameras {self.image_keys} differ in shape {sorted(shapes)}: use one size")
             h, w, c = shapes.pop()  # LeRobot stores (height, width, channels)
             h, w = config.image_size() or (h, w)
-            self.image_encoder = ImageEncoder(config.vision, (c, h, w))
+            self.image_encoder = ImageEncoder(config.vision, (c, h, w), self.film_dim())
             if load_pretrained and config.vision.pretrained:
                 self.image_encoder.load_pretrained(config.vision.pretrained)
         self._obs_history: deque | None = None
@@ -107,6 +107,10 @@ class Policy(nn.Module):
     def chunk_length(self) -> int:
         """Actions returned by predict_action_chunk (from the current step on)."""
         return self.config.chunk_length
+
+    def film_dim(self) -> int:
+        """Size of the task features the camera encoder is conditioned on (policy.film); 0: none."""
+        return len(self.task_words) if self.config.film else 0
 
     @property
     def input_keys(self) -> list[str]:
@@ -181,7 +185,10 @@ class Policy(nn.Module):
         if self.image_keys:
             imgs = torch.stack([nobs[k] for k in self.image_keys], 2)  # (B, T, ncam, C, H, W)
             b, t, n = imgs.shape[:3]
-            feats = self.image_encoder(imgs.flatten(0, 2)).reshape(b, t, n * self.image_encoder.feature_dim)
+            cond = None
+            if self.image_encoder.film is not None:  # the task words, per frame and camera
+                cond = nobs["task_words"][:, :, None].expand(-1, -1, n, -1).flatten(0, 2)
+            feats = self.image_encoder(imgs.flatten(0, 2), cond).reshape(b, t, n * self.image_encoder.feature_dim)
             parts.append(feats)
         if self.task_words:
             parts.append(nobs["task_words"])

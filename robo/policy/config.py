@@ -63,16 +63,24 @@ class PolicyConfig(Schema):
                                "(the last action repeated, so the policy holds still at the goal)")
     task_words: list[str] = param("a task-id control without language: the instruction enters as a multi-hot "
                                   "of which of these words it names (e.g. the objects and targets); [] for none")
+    film: bool = param("condition the camera encoder on the task (FiLM: each ResNet stage scaled and shifted per "
+                       "channel by the task words or, in vla, the instruction), so its map can pick out the named "
+                       "object; false: the cameras are read without the task")
     use_ema: bool = param("serve an exponential moving average of the weights")
     ema_power: float = param("EMA warm-up: decay = 1 - (1 + step) ** -power")
     ema_max_decay: float = param("EMA decay cap")
 
     # whether the policy's observation encoding (Policy.encode_obs) carries task_words
     task_words_supported: ClassVar[bool] = True
+    # whether the policy reads the instruction itself (then `film` conditions on it, task_words or not)
+    reads_instruction: ClassVar[bool] = False
 
     def check(self) -> None:
         if self.task_words and not self.task_words_supported:
             raise Invalid("task_words", f"{self.name} does not read task words: set [] (or use bc, diffusion, flow)")
+        if self.film and not (self.task_words or self.reads_instruction):
+            raise Invalid("film", f"{self.name} has no task input to condition its cameras on: set task_words "
+                          "(or use vla), or film: false")
         if len({w.lower() for w in self.task_words}) != len(self.task_words):
             raise Invalid("task_words", f"{self.task_words}: list each word once")
         bad = {k: v for k, v in self.normalization.items() if v not in NORMALIZATION_MODES}

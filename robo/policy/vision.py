@@ -1,4 +1,6 @@
-"""Camera encoder in plain torch: a small ResNet and a spatial-softmax keypoint head.
+"""Camera encoder in plain torch: a small ResNet and a spatial-softmax keypoint head, optionally
+conditioned on the task (FiLM, as RT-1's FiLM-EfficientNet: each stage's output scaled and shifted
+per channel by a projection of the instruction, so the map can pick out the object it names).
 
 Module names follow the usual ResNet layout (conv1, bn1, layer1.0.conv1, ..., downsample.0), so
 with channels [64, 128, 256, 512], blocks 2, norm batch and maxpool true, ResNet-18 weights
@@ -64,10 +66,14 @@ class ResNetBackbone(nn.Module):
         self.n_stages = len(cfg.channels)
         self.out_channels = cin
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, film: list[tuple[torch.Tensor, torch.Tensor]] | None = None) -> torch.Tensor:
+        """film: per stage, (N, C) scale and shift offsets; the stage output becomes x (1 + scale) + shift."""
         x = self.maxpool(F.relu(self.bn1(self.conv1(x))))
         for i in range(self.n_stages):
             x = getattr(self, f"layer{i + 1}")(x)
+            if film is not None:
+                scale, shift = film[i]
+                x = x * (1 + scale[:, :, None, None]) + shift[:, :, None, None]
         return x
 
 
@@ -90,7 +96,7 @@ class SpatialSoftmax(nn.Module):
 class ImageEncoder(nn.Module):
     """(N, 3, H, W) in normalised pixel units -> (N, feature_dim); `feature_map` for token models."""
 
-    def __init__(self, cfg: VisionConfig, image_shape: tuple[int, int, int]):
+    def __init__(self, cfg: VisionConfig, image_shape: tuple[int, int, int], film_dim: int = 0):
         super().__init__()
         self.cfg = cfg
         c, h, w = image_shape
@@ -105,6 +111,11 @@ class ImageEncoder(nn.Module):
         self.pool = SpatialSoftmax(self.backbone.out_channels, int(fh), int(fw), cfg.keypoints)
         self.out = nn.Linear(2 * cfg.keypoints, cfg.feature_dim)
         self.feature_dim = cfg.feature_dim
+        self.film = None
+        if film_dim:  # zero-initialised: training starts from the unconditioned encoder
+            self.film = nn.Linear(film_dim, 2 * sum(cfg.channels))
+            nn.init.zeros_(self.film.weight)
+            nn.init.zeros_(self.film.bias)
 
     def crop_images(self, x: torch.Tensor) -> torch.Tensor:
         if self.crop is None:
@@ -123,11 +134,28 @@ class ImageEncoder(nn.Module):
         cols = (left[:, None] + torch.arange(cw, device=x.device))[:, None, None, :].expand(n, x.shape[1], ch, cw)
         return x.gather(3, cols)
 
-    def feature_map(self, x: torch.Tensor) -> torch.Tensor:
-        return self.backbone(self.crop_images(x))
+    def _film(self, cond: torch.Tensor | None) -> list[tuple[torch.Tensor, torch.Tensor]] | None:
+        if self.film is None:
+            return None
+        if cond is None:
+            raise RoboError("policy.film: the camera encoder is conditioned on the task, and none was given")
+        out, i = [], 0
+        params = self.film(cond)
+        for c in self.cfg.channels:
+            out.append((params[:, i:i + c], params[:, i + c:i + 2 * c]))
+            i += 2 * c
+        return out
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return F.relu(self.out(self.pool(self.feature_map(x))))
+    def feature_map(self, x: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        """(N, C, h, w); cond: (N, film_dim) task features when the encoder has FiLM layers."""
+        return self.backbone(self.crop_images(x), self._film(cond))
+
+    def keypoints(self, fmap: torch.Tensor) -> torch.Tensor:
+        """A feature map -> (N, feature_dim): spatial-softmax keypoints through the output layer."""
+        return F.relu(self.out(self.pool(fmap)))
+
+    def forward(self, x: torch.Tensor, cond: torch.Tensor | None = None) -> torch.Tensor:
+        return self.keypoints(self.feature_map(x, cond))
 
     def load_pretrained(self, path: str | Path) -> int:
         """Load backbone weights from a local .safetensors file; returns the number of tensors set."""

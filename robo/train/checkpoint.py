@@ -35,7 +35,7 @@ FORMAT = "robo.policy-checkpoint/1"
 CONFIG, MODEL, STATS = "config.json", "model.safetensors", "stats.safetensors"
 # policy keys added after this format was fixed, with the value that reproduces what a checkpoint
 # written before them did, so it loads and behaves as it was trained
-ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0}
+ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0, "film": False}
 STATE, STATE_META = "training_state.safetensors", "training_state.json"
 
 

@@ -197,3 +197,40 @@ def test_record_through_the_cli_names_object_and_target(project):
         m = meta.episode_metadata(ep)
         assert m["object"] in ("red", "green", "blue") and m["target"] in ("left", "right") and m["success"]
         assert set(m["cubes"]) == {"red", "green", "blue"} and set(m["pads"]) == {"left", "right"}
+
+
+def test_environment_state_holds_the_cubes_and_pads_where_they_are():
+    env = make_env(preset("env", "pick_place_multi", cameras=[], environment_state=True))
+    names = env.features["observation.environment_state"]["names"]
+    assert names[:5] == ["red.x", "red.y", "red.z", "red.sin4yaw", "red.cos4yaw"] and names[-2:] == ["right_pad.x",
+                                                                                                      "right_pad.y"]
+    obs, info = env.reset(seed=4)
+    meta, state = info["episode_metadata"], obs["observation.environment_state"]
+    assert state.shape == (len(names),) and state.dtype == np.float32
+    for i, colour in enumerate(env.objects):
+        x, y, yaw = meta["cubes"][colour]
+        assert np.allclose(state[5 * i:5 * i + 5], [x, y, 0.015, np.sin(4 * yaw), np.cos(4 * yaw)], atol=1e-4)
+    assert np.allclose(state[15:], [*meta["pads"]["left"], *meta["pads"]["right"]], atol=1e-5)
+    info = play(env, 4)  # the expert puts the named cube on its pad: its entry moves there, the others stay
+    moved = env._observation()["observation.environment_state"]
+    named, pad = env.objects.index(meta["object"]), 15 + 2 * env.targets.index(meta["target"])
+    assert info["is_success"] and np.allclose(moved[5 * named:5 * named + 2], moved[pad:pad + 2], atol=0.03)
+    others = [i for i in range(3) if i != named]
+    assert all(np.allclose(moved[5 * i:5 * i + 3], state[5 * i:5 * i + 3], atol=0.005) for i in others)
+    assert "observation.environment_state" not in make_env(preset("env", "pick_place_multi", cameras=[])).features
+
+
+def test_record_keeps_the_environment_state_through_the_sim_robot(project):
+    import pyarrow.parquet as pq
+
+    assert run_robo("calibrate", "env=pick_place_multi", OFF, cwd=project).returncode == 0
+    r = run_robo("record", "env=pick_place_multi", "env.environment_state=true", "record.episodes=1", "env.cameras=[]",
+                 OFF, cwd=project)
+    assert r.returncode == 0, r.stderr
+    frames = pq.read_table(next((project / "data/raw/data").rglob("*.parquet"))).to_pydict()
+    first = np.asarray(frames["observation.environment_state"][0])
+    from robo.dataset.reader import DatasetMeta
+
+    meta = DatasetMeta(project / "data/raw").episode_metadata(0)
+    assert np.allclose(first[:2], meta["cubes"]["red"][:2], atol=1e-4)
+    assert not np.allclose(frames["observation.environment_state"][-1], first, atol=0.01)  # a cube was moved

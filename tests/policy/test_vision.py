@@ -6,17 +6,12 @@ from __future__ import annotations
 
 import pytest
 import torch
+from policy_helpers import CAMERA_FEATS, CAMERA_STATS, SIZE
 from robo_testing import tiny_policy
 
 from robo.policy import make_policy
 
-SIZE = 32
-FEATS = {"observation.state": {"dtype": "float32", "shape": [2]}, "action": {"dtype": "float32", "shape": [1]},
-         "observation.images.top": {"dtype": "video", "shape": [SIZE, SIZE, 3]}}
-STATS = {"observation.state": {"mean": [0.0, 0.0], "std": [1.0, 1.0], "min": [-1.0, -1.0], "max": [1.0, 1.0]},
-         "action": {"mean": [0.0], "std": [0.5], "min": [-1.0], "max": [1.0]},
-         "observation.images.top": {k: torch.full((3, 1, 1), v).numpy() for k, v in
-                                    (("mean", 0.1), ("std", 0.3), ("min", 0.0), ("max", 1.0))}}
+FEATS, STATS = CAMERA_FEATS, CAMERA_STATS
 
 
 def squares(x: torch.Tensor) -> torch.Tensor:

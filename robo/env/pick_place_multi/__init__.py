@@ -42,6 +42,9 @@ class PickPlaceMultiConfig(TaskConfig):
     cube_spacing: float = param("least distance between cube centres at the start (m): the open "
                                 "gripper fits between them", min=0.0)
     expert_speed: float = param("expert: speed factor of its motions (2 = twice as fast)", min=0.01)
+    environment_state: bool = param("also observe observation.environment_state (LeRobot's key): each cube's "
+                                    "x, y, z, sin and cos of 4 x yaw, then each pad's x, y; false: the cameras "
+                                    "alone say where things are")
     expert_roll_noise: float = param("expert: std of a random offset to its grasp roll (rad), drawn per demo "
                                      "(as pick_place's)", min=0.0)
 

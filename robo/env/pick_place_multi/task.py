@@ -14,6 +14,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robo.dataset.features import ENV_STATE
 from robo.env.pick_place.task import LIFTED, ArmTask, PickPlaceExpert
 from robo.env.pick_place_multi import COLOURS
 from robo.errors import RoboError
@@ -115,6 +116,29 @@ class PickPlaceMultiEnv(ArmTask):
         }
 
     # --- state --------------------------------------------------------------------------------
+    @property
+    def features(self) -> dict:
+        feats = super().features
+        if self.cfg.environment_state:
+            names = [f"{n}.{v}" for n in self.objects for v in ("x", "y", "z", "sin4yaw", "cos4yaw")]
+            names += [f"{n}_pad.{v}" for n in self.targets for v in ("x", "y")]
+            feats[ENV_STATE] = {"dtype": "float32", "shape": [len(names)], "names": names}
+        return feats
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        obs = super()._observation()
+        if self.cfg.environment_state:
+            obs[ENV_STATE] = self.environment_state()
+        return obs
+
+    def environment_state(self) -> np.ndarray:
+        """The cubes' x, y, z and yaw (as sin, cos of 4 yaw: a cube looks the same turned by 90
+        degrees), in `objects` order, then the pads' centres."""
+        q = self.data.qpos[self._qadr[:, None] + np.arange(3, 7)]  # (K, 4) w, x, y, z
+        yaw = np.arctan2(2 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1 - 2 * (q[:, 2] ** 2 + q[:, 3] ** 2))
+        cubes = np.column_stack([self.cube_positions(), np.sin(4 * yaw), np.cos(4 * yaw)])
+        return np.concatenate([cubes.ravel(), self.pad_positions().ravel()]).astype(np.float32)
+
     def cube_positions(self) -> np.ndarray:
         """(K, 3) cube centres, in `objects` order."""
         return self.data.qpos[self._qadr[:, None] + np.arange(3)].copy()

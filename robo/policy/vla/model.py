@@ -65,12 +65,19 @@ class VLAPolicy(Policy):
             c = self.image_encoder.map_shape[0]
             g = config.image_grid
             self.image_in = nn.Conv2d(c, d, 1)
-            self.image_pos = nn.Parameter(torch.randn(1, len(self.image_keys) * g * g, d) * 0.02)
+            cells = g * g + (1 if config.keypoint_tokens else 0)
+            self.image_pos = nn.Parameter(torch.randn(1, len(self.image_keys) * cells, d) * 0.02)
+            self.keypoint_in = nn.Linear(config.vision.feature_dim, d) if config.keypoint_tokens else None
+        # the instruction, pooled, for the camera encoder's FiLM layers (policy.film)
+        self.film_in = nn.Sequential(nn.Linear(self.language.dim, d), nn.GELU()) if config.film else None
         self.kind = nn.Parameter(torch.randn(3, d) * 0.02)  # state / image / language token types
         layer = nn.TransformerEncoderLayer(d, config.n_heads, config.dim_feedforward, config.dropout,
                                            activation="gelu", batch_first=True, norm_first=True)
         self.prefix = (nn.TransformerEncoder(layer, config.n_prefix_layers, enable_nested_tensor=False)
                        if config.n_prefix_layers else None)
+
+    def film_dim(self) -> int:
+        return self.config.dim_model if self.config.film else 0
 
     # ---- what the checkpoint records about the frozen encoder -----------------------------------
     def extra_config(self) -> dict:
@@ -109,21 +116,28 @@ class VLAPolicy(Policy):
             state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1) if self.state_keys else None
             return self.backbone(images, state, self._tasks(batch, b))
         tokens, pads = [], []
+        lang, mask = self.language(self._tasks(batch, b))
+        lang, mask = lang.to(ref.device), mask.to(ref.device)
         if self.state_in is not None:
             state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1)
             tokens.append(self.state_in(state)[:, None] + self.kind[0])
         if self.image_encoder is not None:
+            cond = None
+            if self.film_in is not None:  # the mean over the instruction's tokens of a learnt feature
+                m = mask.float()[..., None]
+                cond = (self.film_in(lang) * m).sum(1) / m.sum(1).clamp(min=1)
             g = self.config.image_grid
             cells = []
             for key in self.image_keys:
-                fmap = F.adaptive_avg_pool2d(self.image_encoder.feature_map(nobs[key][:, -1]), g)
-                cells.append(self.image_in(fmap).flatten(2).transpose(1, 2))
+                fmap = self.image_encoder.feature_map(nobs[key][:, -1], cond)
+                cells.append(self.image_in(F.adaptive_avg_pool2d(fmap, g)).flatten(2).transpose(1, 2))
+                if self.keypoint_in is not None:
+                    cells.append(self.keypoint_in(self.image_encoder.keypoints(fmap))[:, None])
             tokens.append(torch.cat(cells, 1) + self.image_pos + self.kind[1])
         n_fixed = sum(t.shape[1] for t in tokens)
         pads.append(torch.zeros(b, n_fixed, dtype=torch.bool, device=ref.device))
-        lang, mask = self.language(self._tasks(batch, b))
-        tokens.append(self.lang_in(lang.to(ref.device)) + self.kind[2])
-        pads.append(~mask.to(ref.device))
+        tokens.append(self.lang_in(lang) + self.kind[2])
+        pads.append(~mask)
         x, pad = torch.cat(tokens, 1), torch.cat(pads, 1)
         if self.prefix is not None:
             x = self.prefix(x, src_key_padding_mask=pad)

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from robo.dataset.features import is_image
+from robo.dataset.features import ENV_STATE, is_image
 from robo.errors import RoboError
 from robo.robot import calibration as calib
 from robo.robot.base import Robot
@@ -95,7 +95,8 @@ class SimRobot(Robot):
     def get_observation(self) -> dict[str, np.ndarray]:
         q = self.read_joints()
         obs = {"observation.state": self.env.state_from_joints(q)}
-        obs.update({k: v for k, v in self.last_obs.items() if is_image(k)})
+        # the cameras, and what the simulator knows of the scene (a real robot's would need a tracker)
+        obs.update({k: v for k, v in self.last_obs.items() if is_image(k) or k == ENV_STATE})
         return obs
 
     def send_action(self, action: np.ndarray) -> np.ndarray:
