@@ -148,3 +148,39 @@ def test_fast_expert_agrees_with_the_reference_velocity():
         for i, t in enumerate(times):
             want = policy.velocity_of(x, torch.full((3,), t), prefix, pad)
             assert torch.allclose(cache.velocity(x, i), want, atol=1e-5), t
+
+
+def test_vla_goes_to_the_one_of_three_positions_it_is_told():
+    """The state holds three random 2-d positions, the instruction names one by colour, the chunk
+    goes there: vla learns it, flow told nothing cannot."""
+    colours = ["red", "green", "blue"]
+    feats = {"observation.state": {"dtype": "float32", "shape": [6]}, "action": {"dtype": "float32", "shape": [2]}}
+    stats = {k: {"mean": [0.0] * n, "std": [1.0] * n, "min": [-1.0] * n, "max": [1.0] * n}
+             for k, n in (("observation.state", 6), ("action", 2))}
+
+    def draw(b):
+        pos, named = torch.rand(b, 3, 2) * 2 - 1, torch.randint(0, 3, (b,))
+        return pos, named, [f"put the {colours[i]} cube on the left pad" for i in named]
+
+    def nearest_named(name):
+        torch.manual_seed(0)
+        cfg = tiny_policy(name, cameras=[])
+        policy = make_policy(cfg, feats, stats)
+        opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+        t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
+        for _ in range(400):
+            pos, named, tasks = draw(64)
+            goal = pos[torch.arange(64), named]
+            loss, _ = policy({"observation.state": pos.flatten(1)[:, None].expand(64, t, 6),
+                              "action": goal[:, None].expand(64, h, 2).clone(),
+                              "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks})
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        pos, named, tasks = draw(200)
+        obs = {"observation.state": pos.flatten(1), "task": tasks}
+        first = policy.eval().predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]
+        return float(((first[:, None] - pos).norm(dim=2).argmin(1) == named).float().mean())
+
+    assert nearest_named("vla") >= 0.8
+    assert nearest_named("flow") <= 0.55  # told nothing: one of the three, at best a third more than chance
