@@ -60,6 +60,7 @@ env:
   cube_size: 0.03
   cube_spacing: 0.065
   expert_speed: 1.0
+  environment_state: false
   expert_roll_noise: 0.5
 robot:
   name: sim
