@@ -139,9 +139,13 @@ def wait_for_queue(repo: Path, expect: int, timeout: float = 1200) -> None:
     import time
 
     deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        status = dvc(repo, "queue", "status").stdout
-        if not re.search(r"\b(Queued|Running)\b", status):
-            break
-        time.sleep(5)
+    try:
+        while time.monotonic() < deadline:
+            status = dvc(repo, "queue", "status").stdout
+            if not re.search(r"\b(Queued|Running)\b", status):
+                break
+            time.sleep(5)
+    finally:
+        # the workers outlive an empty queue for a while; left running they slow every later test
+        dvc(repo, "queue", "stop", "--kill", check=False)
     assert "Failed" not in status and status.count("Success") == expect, status

@@ -26,3 +26,6 @@ stop_after: null
 save_every: 500
 keep_checkpoints: 2
 log_every: 25
+val_episodes: 0         # episodes held out of training for a validation loss, spread evenly; 0: none
+val_every: 500          # steps between validations (a multiple of log_every), and at the last step
+val_batches: 8          # batches per validation, at most one pass over the held-out windows

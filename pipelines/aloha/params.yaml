@@ -167,6 +167,9 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
+  val_episodes: 0
+  val_every: 500
+  val_batches: 8
 eval:
   episodes: 50
   seed: 100000

@@ -45,6 +45,14 @@ def _hydra_error(exc: Exception, overrides: list[str]) -> ConfigError:
     return ConfigError(f"invalid overrides {' '.join(overrides)}: {first}")
 
 
+def _not_in_file(key: str, path: Path) -> ConfigError:
+    hint = suggest_key(key)
+    if hint == f" (did you mean {key}?)":  # a key robo knows that the file predates
+        return ConfigError(f"{path} has no {key}: it was composed before robo had that key; "
+                           f"recompose it (robo compose ... -o {path})")
+    return ConfigError(f"unknown key {key} in {path}{hint}")
+
+
 def suggest_key(full_key: str) -> str:
     """' (did you mean train.batch_size?)' from the schema(s) of the node the key falls in."""
     from robo.config.schema import KINDS, PRESET_NODES, node_schema, registry, root_nodes
@@ -152,10 +160,10 @@ def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
         parts = key.split(".")
         for part in parts[:-1]:
             if part not in node:
-                raise ConfigError(f"unknown key {key} in {path}{suggest_key(key)}")
+                raise _not_in_file(key, path)
             node = node[part]
         if parts[-1] not in node:
-            raise ConfigError(f"unknown key {key} in {path}{suggest_key(key)}")
+            raise _not_in_file(key, path)
         node[parts[-1]] = yaml.safe_load(value) if value != "" else ""
     OmegaConf.resolve(cfg)
     return cfg

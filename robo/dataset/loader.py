@@ -10,6 +10,7 @@ few numpy gathers (one code path, `WindowedDataset._gather`), no decoding.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import os
@@ -216,12 +217,7 @@ class WindowedDataset(torch.utils.data.Dataset):
         self._items: np.ndarray | None = None
         self.episodes = list(range(self.meta.total_episodes)) if episodes is None else [int(e) for e in episodes]
         if episodes is not None:
-            bad = [e for e in episodes if not 0 <= int(e) < self.meta.total_episodes]
-            if bad:
-                raise RoboError(f"episodes {bad[:5]} do not exist (the dataset has {self.meta.total_episodes})")
-            rng = [np.arange(self.meta.episodes[int(e)]["dataset_from_index"],
-                             self.meta.episodes[int(e)]["dataset_to_index"]) for e in episodes]
-            self._items = np.concatenate(rng) if rng else np.zeros(0, np.int64)
+            self._items = self._episode_rows(self.episodes)
         self.fps = self.meta.fps
         self.tolerance_s = tolerance_s
         self.image_transform = image_transform
@@ -267,6 +263,23 @@ class WindowedDataset(torch.utils.data.Dataset):
 
     def __len__(self) -> int:
         return self._len
+
+    def _episode_rows(self, episodes: list[int]) -> np.ndarray:
+        bad = [e for e in episodes if not 0 <= e < self.meta.total_episodes]
+        if bad:
+            raise RoboError(f"episodes {bad[:5]} do not exist (the dataset has {self.meta.total_episodes})")
+        rows = [np.arange(self.meta.episodes[e]["dataset_from_index"], self.meta.episodes[e]["dataset_to_index"])
+                for e in episodes]
+        return np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, np.int64)
+
+    def subset(self, episodes: list[int]) -> WindowedDataset:
+        """The same dataset restricted to `episodes`, sharing its columns and frame cache (a
+        training / validation split costs no second cache)."""
+        view = copy.copy(self)
+        view.episodes = [int(e) for e in episodes]
+        view._items = self._episode_rows(view.episodes)
+        view._len = len(view._items)
+        return view
 
     def _build_caches(self, cache_dir: Path | None, workers: int) -> dict[str, np.ndarray]:
         """Each camera's frame cache; cameras decode in parallel threads (PyAV releases the GIL)."""

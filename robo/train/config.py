@@ -49,6 +49,11 @@ class TrainConfig(Schema):
     keep_checkpoints: int = param("checkpoints kept: the latest at paths.checkpoint, older ones in "
                                   ".<checkpoint>.history/", min=1)
     log_every: int = param("log loss, lr and samples/s every N steps", min=1)
+    val_episodes: int = param("episodes held out of training (spread evenly over the dataset) for a validation "
+                              "loss: a training loss far below it means the policy memorises its demos", min=0)
+    val_every: int = param("steps between validations, a multiple of log_every; also at the last step", min=1)
+    val_batches: int = param("batches of batch_size per validation (at most one pass over the held-out "
+                             "windows); the same windows and noise each time, so the figures compare", min=1)
 
     def check(self) -> None:
         if len(self.betas) != 2:
@@ -57,3 +62,6 @@ class TrainConfig(Schema):
             raise Invalid("threads", "must be >= 1 or null")
         if self.stop_after is not None and self.stop_after < 1:
             raise Invalid("stop_after", "must be >= 1 or null")
+        if self.val_episodes and self.val_every % self.log_every:
+            raise Invalid("val_every", f"{self.val_every} is not a multiple of log_every ({self.log_every}): "
+                          "validations fall on logged steps")

@@ -6,7 +6,8 @@ starts at the weights and early, poor iterates fade quickly.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+from collections.abc import Iterator, Mapping
 
 import torch
 from torch import nn
@@ -41,3 +42,18 @@ class EMA:
     def weights(self, module: nn.Module) -> dict[str, torch.Tensor]:
         """The state dict to serve: averaged floats, live integer buffers."""
         return {k: self.shadow.get(k, v) for k, v in module.state_dict().items()}
+
+    @contextlib.contextmanager
+    def applied(self, module: nn.Module) -> Iterator[None]:
+        """`module` holds the averaged weights inside the block (a validation of what is served)."""
+        live = module.state_dict()
+        saved = {k: live[k].detach().clone() for k in self._keys}
+        with torch.no_grad():
+            for k in self._keys:
+                live[k].copy_(self.shadow[k])
+        try:
+            yield
+        finally:
+            with torch.no_grad():
+                for k in self._keys:
+                    live[k].copy_(saved[k])

@@ -32,6 +32,7 @@ from robo.train import checkpoint as ckpt
 from robo.train.config import TrainConfig
 from robo.train.data import prefetch, read_meta, train_batches, windowed_dataset
 from robo.train.ema import EMA
+from robo.train.validation import Validator, split_episodes
 
 
 def lr_factor(step: int, warmup: int, total: int, min_ratio: float) -> float:
@@ -158,21 +159,22 @@ def _deterministic(on: bool) -> None:
 def fit(policy: PolicyConfig | Mapping, options: TrainConfig, dataset, *, features: Mapping[str, Any],
         stats: Mapping[str, Any], fps: float, out_dir: str | Path, dataset_info: Mapping[str, Any] | None = None,
         metrics_file: str | Path | None = None, curve_file: str | Path | None = None,
-        show_progress: bool = True) -> dict[str, Any]:
+        show_progress: bool = True, val_dataset=None) -> dict[str, Any]:
     """Train on `dataset` (WindowedDataset, or any torch Dataset of LeRobot-style windows) into the
     checkpoint folder `out_dir`, holding its writer lock; returns the summary figures (rank 0;
-    other ranks return {})."""
+    other ranks return {}). `val_dataset` (held-out windows) gets a validation loss every
+    train.val_every steps."""
     from robo.lock import writer_lock
 
     rank = int(os.environ.get("RANK", os.environ.get("LOCAL_RANK", "0")) or 0)
     with writer_lock(out_dir, "checkpoint") if rank == 0 else contextlib.nullcontext():
         return _fit(policy, options, dataset, features=features, stats=stats, fps=fps, out_dir=out_dir,
                     dataset_info=dataset_info, metrics_file=metrics_file, curve_file=curve_file,
-                    show_progress=show_progress)
+                    show_progress=show_progress, val_dataset=val_dataset)
 
 
 def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir, dataset_info, metrics_file,
-         curve_file, show_progress) -> dict[str, Any]:
+         curve_file, show_progress, val_dataset) -> dict[str, Any]:
     from lightning.fabric import Fabric
 
     pcfg, out_dir = policy_config(policy), Path(out_dir)
@@ -211,7 +213,21 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     meter = Meter(options, options.batch_size * world, state.curve, end, reduce)
     tracking.log_params({"policy_parameters": sum(p.numel() for p in model.parameters()),
                          "dataset_frames": len(dataset),
+                         "val_frames": len(val_dataset) if val_dataset is not None else 0,
                          "loader_mode": "cache" if getattr(dataset, "cached", True) else "stream"})
+
+    validator = None
+    if val_dataset is not None and fabric.is_global_zero:  # rank 0 alone: the others wait at its next step
+        validator = Validator(val_dataset, options.loader, options.batch_size, options.val_batches)
+
+    def validate() -> None:
+        # the weights the checkpoint holds: the average when the policy keeps an EMA
+        with state.ema.applied(model) if state.ema is not None else contextlib.nullcontext():
+            value = validator.loss(model, fabric.to_device, fabric.device)
+        tracking.log_metrics({"val_loss": value}, step=state.step)
+        row = state.curve[-1]  # the meter's row of this step (val_every is a multiple of log_every)
+        assert row["step"] == state.step, (row, state.step)
+        row["val_loss"] = value
 
     saved = [options.resume]  # a new run's first save replaces a foreign checkpoint, never archives it
 
@@ -242,6 +258,8 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
                 state.ema.update(model, state.step)
             state.step += 1
             meter.step(state.step, loss, logs, step_lr)
+            if validator is not None and (state.step % options.val_every == 0 or state.step == end):
+                validate()
             if (state.step % options.save_every == 0 or state.step == end) and fabric.is_global_zero:
                 save()
     fabric.barrier()
@@ -256,6 +274,10 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
         "data_wait_share": meter.total_wait / max(meter.total_time, 1e-9),
         "train_wall_s": time.perf_counter() - start, "parameters": sum(p.numel() for p in model.parameters()),
     }
+    val = [row for row in curve if "val_loss" in row]
+    if val:
+        best = min(val, key=lambda row: row["val_loss"])
+        figures.update(final_val_loss=val[-1]["val_loss"], best_val_loss=best["val_loss"], best_val_step=best["step"])
     write_outputs(curve, figures, metrics_file, curve_file)
     if end >= options.steps:
         tracking.log_artifacts(out_dir, "checkpoint")
@@ -287,6 +309,9 @@ def write_outputs(curve: list[dict], figures: Mapping[str, Any], metrics_file, c
         atomic.write_json(metrics_file, {k: round(v, 6) if isinstance(v, float) else v for k, v in figures.items()})
     if curve_file:
         rows = ["step\tloss\tlr"] + [f"{r['step']}\t{r['loss']:.6g}\t{r['lr']:.6g}" for r in curve]
+        if any("val_loss" in r for r in curve):  # a validated run: a column, empty where none was measured
+            rows = [rows[0] + "\tval_loss"] + [row + (f"\t{r['val_loss']:.6g}" if "val_loss" in r else "\t")
+                                               for row, r in zip(rows[1:], curve, strict=True)]
         atomic.write_text(curve_file, "\n".join(rows) + "\n")
 
 
@@ -297,6 +322,10 @@ def train(policy: PolicyConfig, options: TrainConfig, *, dataset: str | Path, ch
     fps, features, stats = read_meta(dataset)
     data = windowed_dataset(dataset, policy.delta_timestamps(fps, features), image_size=policy.image_size(),
                             loader=options.loader)
+    val = None
+    if options.val_episodes:
+        episodes, held_out = split_episodes(data.meta.total_episodes, options.val_episodes)
+        data, val = data.subset(episodes), data.subset(held_out)
     return fit(policy, options, data, features=features, stats=stats, fps=fps, out_dir=checkpoint,
                dataset_info=ckpt.dataset_fingerprint(dataset), metrics_file=metrics_file, curve_file=curve_file,
-               show_progress=show_progress)
+               show_progress=show_progress, val_dataset=val)

@@ -94,6 +94,17 @@ def test_load_params_typed_values(project: Path) -> None:
     assert cfg.train.steps == 9 and cfg.tracking.uri is None
 
 
+def test_an_override_of_a_key_the_params_file_predates_says_recompose(project: Path, tmp_path: Path) -> None:
+    old = yaml.safe_load((project / "params.yaml").read_text())
+    del old["train"]["val_episodes"]  # as a file composed before robo had the key
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(old))
+    with pytest.raises(ConfigError, match=r"params.yaml has no train.val_episodes: it was composed before robo had "
+                                          r"that key; recompose it"):
+        load_params(tmp_path / "params.yaml", ["train.val_episodes=5"])
+    with pytest.raises(ConfigError, match=r"unknown key train.val_episode in .* \(did you mean train.val_episodes\?\)"):
+        load_params(project / "params.yaml", ["train.val_episode=5"])
+
+
 def test_stage_view_hides_undeclared_nodes(project: Path) -> None:
     cfg = validate(compose([], root=project))
     stage = Stage("probe", "probe", params=["train"])

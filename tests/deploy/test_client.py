@@ -57,8 +57,10 @@ def test_an_async_episode_never_waits_once_running(serving, robot_cfg):
     channel.close()
     assert len(log.actions) == env.max_steps and log.requests >= len(log.actions) // meta["chunk_length"]
     # untrained: it never reaches the goal, so all 180 ticks run; a tick or two may be lost to a
-    # scheduler hiccup on a loaded 2-core machine (server and client share one process here)
-    assert log.held_steps <= 3 and log.startup_ticks <= 3, (log.held_steps, log.startup_ticks)
+    # scheduler hiccup on a loaded 2-core machine (server and client share one process here).
+    # The first reply also pays the model's first, cold inference: it arrives within a chunk's time.
+    assert log.held_steps <= 3, log.held_steps
+    assert log.startup_ticks < meta["chunk_length"], (log.startup_ticks, meta["chunk_length"])
 
 
 def test_a_killed_server_the_arm_holds_then_resumes_with_a_new_one(ckpt, robot_cfg):

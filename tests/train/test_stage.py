@@ -14,7 +14,7 @@ def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_p
     shutil.copytree(recorded, project / "data" / "dataset")
     small = ["policy=flow", "policy.down_dims=[16,32]", "policy.time_embed_dim=16", "policy.horizon=8",
              "policy.n_action_steps=4", "policy.cameras=[]", "train.batch_size=8", "train.log_every=5",
-             "train.threads=1"]
+             "train.threads=1", "train.val_episodes=1", "train.val_every=5"]
     done = robo("train", *small, "train.steps=10", "train.stop_after=5", cwd=project)
     assert done.returncode == 0, done.stdout + done.stderr
     ckpt = project / "data" / "checkpoints" / "flow"
@@ -27,7 +27,10 @@ def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_p
     metrics = json.loads((project / "reports" / "train" / "flow" / "metrics.json").read_text())
     assert metrics["step"] == 10 and metrics["samples_per_s"] > 0 and 0 <= metrics["data_wait_share"] <= 1
     curve = (project / "reports" / "train" / "flow" / "loss.tsv").read_text().splitlines()
-    assert curve[0] == "step\tloss\tlr" and curve[-1].startswith("10\t")
+    # one episode of four held out: validated at the stop (step 5) and at the end, across the resume
+    assert curve[0] == "step\tloss\tlr\tval_loss" and curve[-1].startswith("10\t")
+    assert [r.split("\t")[0] for r in curve[1:] if r.split("\t")[3]] == ["5", "10"]
+    assert metrics["final_val_loss"] > 0 and metrics["best_val_step"] in (5, 10)
 
     import mlflow
 
@@ -37,6 +40,8 @@ def test_robo_train_cli_writes_checkpoint_metrics_and_mlflow_run(recorded, tmp_p
     assert last.info.status == "FINISHED"
     client = mlflow.MlflowClient()
     assert [m.step for m in client.get_metric_history(last.info.run_id, "loss")] == [10]
+    assert [m.step for m in client.get_metric_history(last.info.run_id, "val_loss")] == [10]
+    assert last.data.params["dataset_frames"] == str(3 * 30) and last.data.params["val_frames"] == "30"
     assert client.get_metric_history(last.info.run_id, "lr")
     assert last.data.params["policy.name"] == "flow"
     names = {a.path for a in client.list_artifacts(last.info.run_id, "checkpoint")}
