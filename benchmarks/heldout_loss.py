@@ -1,6 +1,7 @@
-"""A checkpoint's loss on datasets it did or did not train on, with its own instructions and with
-none: far lower on its own demos than on fresh ones means it memorised them; no gap between the
-instruction and none means the instruction does not help it predict the actions.
+"""A checkpoint's loss on datasets it did or did not train on, with each window's own instruction,
+another episode's, and none: far lower on its own demos than on fresh ones means it memorised them;
+no gap between its own instruction and another's means the instruction does not help it predict
+the actions.
 
     .venv/bin/python benchmarks/heldout_loss.py --checkpoint runs/x/checkpoints/vla_s0 \
         --dataset pipelines/language/data/dataset --dataset pipelines/fresh/data/dataset [--batches 16] \
@@ -17,6 +18,16 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def another(tasks: list[str]) -> list[str]:
+    """Each window gets the instruction of the next window in the batch that has a different one
+    (its own if none has)."""
+    out = []
+    for i, task in enumerate(tasks):
+        others = [t for t in tasks[i + 1:] + tasks[:i] if t != task]
+        out.append(others[0] if others else task)
+    return out
 
 
 def main() -> None:
@@ -40,7 +51,7 @@ def main() -> None:
     policy = load_policy(args.checkpoint)
     loader = preset("train").loader
     print(f"{args.checkpoint}: loss over {args.batches} batches of {args.batch_size} windows")
-    print("| dataset | episodes | own instruction | no instruction |\n|---|---:|---:|---:|")
+    print("| dataset | episodes | own instruction | another episode's | none |\n|---|---:|---:|---:|---:|")
     for root in args.dataset:
         fps, features, _ = read_meta(root)
         data = windowed_dataset(root, policy.config.delta_timestamps(fps, features),
@@ -52,8 +63,9 @@ def main() -> None:
             data = data.subset(list(episodes))
         check = Validator(data, loader, args.batch_size, args.batches)
         own = check.loss(policy, lambda batch: batch, policy.device)
+        other = check.loss(policy, lambda batch: {**batch, "task": another(batch["task"])}, policy.device)
         blank = check.loss(policy, lambda batch: {**batch, "task": [""] * len(batch["task"])}, policy.device)
-        print(f"| {root} | {episodes.start}-{episodes.stop - 1} | {own:.4f} | {blank:.4f} |")
+        print(f"| {root} | {episodes.start}-{episodes.stop - 1} | {own:.4f} | {other:.4f} | {blank:.4f} |")
 
 
 if __name__ == "__main__":

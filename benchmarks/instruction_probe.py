@@ -5,6 +5,10 @@ instruction fills the diagonal; one that ignores it gives the same row whatever 
 
     .venv/bin/python benchmarks/instruction_probe.py --params pipelines/language/params.yaml \
         --checkpoint runs/x/checkpoints/vla_s0 [--steps 45] [--seeds 8] [--expert]
+
+`--dataset D --episodes A:B` asks the same without the simulator, at each demo's first frame: the
+chunk's action `--at` steps ahead told each cube, under `--draws` noise draws each. If it moves
+more between draws than between instructions, the noise, not the instruction, picks the cube.
 """
 
 from __future__ import annotations
@@ -31,17 +35,77 @@ def probe(env, robot, act, reset, steps: int, seeds: int) -> np.ndarray:
     return hits
 
 
+def spread(predict, frames, objects: list[str], draws: int) -> dict[str, float]:
+    """`frames`: (task, object, demo action) of first frames; `predict(i, task, draw)`: the action
+    for frame i told `task` under noise draw `draw`. Returns the spread of the prediction across
+    instructions (of the means over draws) and across draws (per instruction), and the share of
+    frames where the own instruction's mean is the one nearest the demo."""
+    across_told, across_draws, own = [], [], 0
+    for i, (task, named, demo) in enumerate(frames):
+        told = np.array([[predict(i, task.replace(named, colour), d) for d in range(draws)] for colour in objects])
+        means = told.mean(1)
+        across_told.append(means.std(0).mean())
+        across_draws.append(told.std(1).mean())
+        own += int(np.argmin(np.linalg.norm(means - demo, axis=1)) == objects.index(named))
+    return {"across_instructions": float(np.mean(across_told)), "across_draws": float(np.mean(across_draws)),
+            "own_nearest": own / len(frames)}
+
+
+def dataset_spread(args) -> None:
+    import json
+
+    import torch
+
+    from robo.train.checkpoint import load_policy
+    from robo.train.data import read_meta, windowed_dataset
+
+    torch.set_num_threads(2)
+    policy = load_policy(args.checkpoint)
+    fps, features, _ = read_meta(args.dataset)
+    data = windowed_dataset(args.dataset, policy.config.delta_timestamps(fps, features),
+                            image_size=policy.config.image_size())
+    start, _, stop = (args.episodes or "0:").partition(":")
+    frames, batches = [], []
+    for ep in range(data.meta.total_episodes)[int(start or 0): int(stop) if stop else None]:
+        episode = data.meta.episodes[ep]
+        meta = episode["metadata"]
+        meta = json.loads(meta) if isinstance(meta, str) else meta
+        batch = data.batch_at(np.array([int(episode["dataset_from_index"])]))
+        batches.append(batch)
+        frames.append((batch["task"][0], meta["object"], batch["action"][0, args.at].numpy()))
+
+    def predict(i: int, told: str, draw: int) -> np.ndarray:
+        chunk = policy.predict_action_chunk({**batches[i], "task": [told]}, torch.Generator().manual_seed(draw))
+        return chunk[0, args.at].numpy()
+
+    objects = sorted({named for _, named, _ in frames})
+    figures = spread(predict, frames, objects, args.draws)
+    print(f"{args.checkpoint} on {args.dataset}, {len(frames)} first frames: the action {args.at} steps into the "
+          f"chunk, told each of {', '.join(objects)}, {args.draws} noise draws each")
+    print(f"  spread across instructions {figures['across_instructions']:.4f}, across noise draws "
+          f"{figures['across_draws']:.4f}; the own instruction's nearest the demo: {figures['own_nearest']:.0%} "
+          f"(chance {1 / len(objects):.0%})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--params", type=Path, required=True)
+    ap.add_argument("--params", type=Path, help="the simulated probe's parameter file")
     ap.add_argument("--checkpoint", type=Path)
     ap.add_argument("--expert", action="store_true", help="probe the scripted expert instead (the reference)")
     ap.add_argument("--steps", type=int, default=45)
     ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--dataset", type=Path, help="offline: the first frames of this dataset's demos")
+    ap.add_argument("--episodes", help="START:STOP of the dataset's episodes (default: all)")
+    ap.add_argument("--draws", type=int, default=4)
+    ap.add_argument("--at", type=int, default=24, help="the chunk step compared (the expert is beside the cube by 25)")
     args = ap.parse_args()
     if not args.expert and args.checkpoint is None:
         ap.error("give --checkpoint or --expert")
+    if args.dataset is not None:
+        return dataset_spread(args)
 
+    if args.params is None:
+        ap.error("give --params (or --dataset for the offline probe)")
     import torch
 
     from robo.config import validate

@@ -4,7 +4,8 @@ workers: 2
 videos: 3
 n_action_steps: null
 temporal_ensemble: null
-num_inference_steps: null  # these three: inference-only overrides of the checkpoint's (metrics.json "inference")
+num_inference_steps: null  # these four: inference-only overrides of the checkpoint's (metrics.json "inference")
+guidance_scale: null     # vla: classifier-free guidance (a checkpoint trained with instruction_dropout)
 rtc: false               # true: each chunk continues the previous one's unexecuted actions (README)
 instructions: both       # even episodes: the dataset's phrasings; odd: held-out ones
 ablations: [blank, swap] # also run with the instruction blanked / swapped for another task's

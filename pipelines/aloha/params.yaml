@@ -178,6 +178,7 @@ eval:
   n_action_steps: null
   temporal_ensemble: null
   num_inference_steps: null
+  guidance_scale: null
   rtc: false
   instructions: both
   ablations:
@@ -439,6 +440,8 @@ policies:
     time_beta_alpha: 1.5
     time_beta_beta: 1.0
     time_max: 0.999
+    instruction_dropout: 0.0
+    guidance_scale: 1.0
     backbone:
       path: null
       layers: null

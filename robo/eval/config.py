@@ -20,6 +20,9 @@ class EvalConfig(Schema):
                                                "null: off")
     num_inference_steps: Optional[int] = param("denoising (diffusion) or Euler (flow, vla) steps per chunk; "
                                                "null: the checkpoint's", min=1)
+    guidance_scale: Optional[float] = param("vla's classifier-free guidance scale (policy.guidance_scale; a "
+                                            "checkpoint trained with instruction_dropout); null: the checkpoint's",
+                                            min=0.0)
     rtc: bool = param("real-time chunking without delay: each chunk continues the actions the previous one "
                       "left unexecuted (diffusion, flow, vla; with n_action_steps below the chunk)")
     instructions: str = param("the phrasings eval instructs with (env.instructions / heldout_instructions): "

@@ -90,7 +90,8 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
 
     config = check_checkpoint(ckpt)  # fail here, with the mismatch named, not inside a worker
     policy_cfg = config.get("policy", {})
-    overrides = (("num_inference_steps", "num_inference_steps"), ("temporal_ensemble", "temporal_ensemble_coeff"))
+    overrides = (("num_inference_steps", "num_inference_steps"), ("temporal_ensemble", "temporal_ensemble_coeff"),
+                 ("guidance_scale", "guidance_scale"))
     for key, field in overrides:
         if getattr(ecfg, key) is not None and field not in policy_cfg:
             raise RoboError(f"eval.{key}={getattr(ecfg, key)}: the {policy_cfg.get('name', 'checkpoint')} policy of "
@@ -142,7 +143,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     base = {"checkpoint": str(ckpt), "env": dataclasses.asdict(env), "task": env.task, "device": ecfg.device,
             "camera_codec": codec,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
-            "num_inference_steps": ecfg.num_inference_steps, "rtc": ecfg.rtc,
+            "num_inference_steps": ecfg.num_inference_steps, "rtc": ecfg.rtc, "guidance_scale": ecfg.guidance_scale,
             "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
@@ -161,7 +162,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     # the inference-only settings the rollouts ran with, and which of them eval overrode
     overridden = [k for k, v in (("n_action_steps", ecfg.n_action_steps), ("num_inference_steps",
                   ecfg.num_inference_steps), ("temporal_ensemble_coeff", ecfg.temporal_ensemble),
-                  ("rtc", ecfg.rtc or None)) if v is not None]
+                  ("guidance_scale", ecfg.guidance_scale), ("rtc", ecfg.rtc or None)) if v is not None]
     metrics["inference"] = {**execution, "overridden": ",".join(overridden)}
     atomic.write_json(out / "metrics.json", metrics)
     atomic.write_text(out / "episodes.jsonl", "".join(

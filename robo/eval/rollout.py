@@ -196,7 +196,8 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     # serving-time execution options: receding horizon of n actions, or ACT's temporal ensembling
     policy.set_execution(n_action_steps=args.get("n_action_steps"),
                          temporal_ensemble_coeff=args.get("temporal_ensemble"),
-                         num_inference_steps=args.get("num_inference_steps"), rtc=args.get("rtc") or None)
+                         num_inference_steps=args.get("num_inference_steps"), rtc=args.get("rtc") or None,
+                         guidance_scale=args.get("guidance_scale"))
     latencies = timed_chunks(policy)
     out = []
     for job in args["jobs"]:

@@ -240,10 +240,12 @@ class Policy(nn.Module):
             self.train(was_training)
 
     def set_execution(self, n_action_steps: int | None = None, temporal_ensemble_coeff: float | None = None,
-                      num_inference_steps: int | None = None, rtc: bool | None = None) -> None:
+                      num_inference_steps: int | None = None, rtc: bool | None = None,
+                      guidance_scale: float | None = None) -> None:
         """Change inference-only settings at serving time (e.g. eval options), without retraining:
-        actions executed per chunk, ACT's temporal ensembling, denoising / Euler steps, and `rtc`:
-        each new chunk continues the actions the previous one had left (policies with predict_guided)."""
+        actions executed per chunk, ACT's temporal ensembling, denoising / Euler steps, `rtc`:
+        each new chunk continues the actions the previous one had left (policies with predict_guided),
+        and vla's classifier-free `guidance_scale`."""
         import dataclasses
 
         if rtc is not None:
@@ -264,6 +266,11 @@ class Policy(nn.Module):
                 raise RoboError(f"num_inference_steps={num_inference_steps}: {self.name} predicts its chunk in "
                                 "one pass (a diffusion, flow or vla option)")
             changes["num_inference_steps"] = num_inference_steps
+        if guidance_scale is not None:
+            if not hasattr(self.config, "guidance_scale"):
+                raise RoboError(f"guidance_scale={guidance_scale}: {self.name} has no classifier-free guidance "
+                                "(a vla option)")
+            changes["guidance_scale"] = guidance_scale
         from robo.config.schema import Invalid
 
         try:
@@ -275,7 +282,7 @@ class Policy(nn.Module):
 
     def execution(self) -> dict:
         """The inference-only settings in force (what eval records with its metrics)."""
-        keys = ("n_action_steps", "num_inference_steps", "temporal_ensemble_coeff")
+        keys = ("n_action_steps", "num_inference_steps", "temporal_ensemble_coeff", "guidance_scale")
         out = {k: getattr(self.config, k) for k in keys if hasattr(self.config, k)}
         if hasattr(self, "predict_guided"):
             out["rtc"] = self._rtc

@@ -36,6 +36,7 @@ CONFIG, MODEL, STATS = "config.json", "model.safetensors", "stats.safetensors"
 # policy keys added after this format was fixed, with the value that reproduces what a checkpoint
 # written before them did, so it loads and behaves as it was trained
 ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0, "film": False}
+ADDED_KEYS_OF = {"vla": {"keypoint_tokens": False, "instruction_dropout": 0.0, "guidance_scale": 1.0}}
 STATE, STATE_META = "training_state.safetensors", "training_state.json"
 
 
@@ -292,7 +293,8 @@ def read_config(directory: str | Path) -> dict[str, Any]:
     if config.get("format") != FORMAT:
         raise RoboError(f"{path}: format {config.get('format')!r}, expected {FORMAT!r}")
     if isinstance(config.get("policy"), dict):
-        for key, value in ADDED_POLICY_KEYS.items():
+        added = {**ADDED_POLICY_KEYS, **ADDED_KEYS_OF.get(config["policy"].get("name"), {})}
+        for key, value in added.items():
             config["policy"].setdefault(key, value)
     return config
 

@@ -54,6 +54,11 @@ class VLAConfig(PolicyConfig):
     time_max: float = param("the largest training time", min=0.0)
     backbone: BackboneConfig = param("a local Hugging Face model as the prefix backbone instead of encoder, "
                                      "n_prefix_layers and image_grid")
+    instruction_dropout: float = param("training: the share of samples told no instruction (\"\"), so the "
+                                       "policy also learns the unconditioned chunk guidance_scale needs", min=0.0)
+    guidance_scale: float = param("classifier-free guidance at inference: the velocity v_none + s (v_told - v_none); "
+                                  "1: off; above 1 amplifies what the instruction changes (two prefix passes "
+                                  "per chunk); needs instruction_dropout > 0 in training", min=0.0)
 
     def check(self) -> None:
         if self.n_obs_steps != 1:
@@ -61,6 +66,8 @@ class VLAConfig(PolicyConfig):
         if (self.film or self.keypoint_tokens) and self.backbone.path is not None:
             raise Invalid("film" if self.film else "keypoint_tokens", "the backbone's own vision encoder reads "
                           "the cameras: set film and keypoint_tokens false with backbone.path")
+        if self.instruction_dropout >= 1:
+            raise Invalid("instruction_dropout", "must be below 1 (some samples keep their instruction)")
         if self.dim_model % self.n_heads:
             raise Invalid("dim_model", f"must be a multiple of n_heads={self.n_heads}")
         super().check()

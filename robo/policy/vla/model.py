@@ -152,6 +152,10 @@ class VLAPolicy(Policy):
 
     def loss(self, nobs, action, mask, batch):
         b = action.shape[0]
+        if self.config.instruction_dropout > 0:  # the unconditioned velocity that guidance subtracts
+            told = self._tasks(batch, b)
+            drop = (torch.rand(b) < self.config.instruction_dropout).tolist()
+            batch = {**batch, "task": ["" if d else t for t, d in zip(told, drop, strict=True)]}
         prefix, pad = self.encode_prefix(nobs, batch)
         beta = torch.distributions.Beta(self.config.time_beta_alpha, self.config.time_beta_beta)
         tau = (self.config.time_max * (1 - beta.sample((b,)))).to(action.device)
@@ -165,15 +169,38 @@ class VLAPolicy(Policy):
         k = self.config.num_inference_steps
         return [i / k for i in range(k)]
 
-    def predict_normalized(self, nobs, batch, generator):
+    def velocity_field(self, nobs, batch):
+        """(batch size, device, velocity(x, i)) of one chunk's integration: the expert on the cached
+        prefix, or with guidance_scale != 1 classifier-free guidance, the told and the untold
+        velocities in one batch of 2B, combined as v_none + s (v_told - v_none)."""
         from robo.policy.vla.fast import ExpertCache
 
         prefix, pad = self.encode_prefix(nobs, batch)
-        b, k = prefix.shape[0], self.config.num_inference_steps
-        expert = ExpertCache(self, prefix, pad, self._times())
-        x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
+        b, scale = prefix.shape[0], self.config.guidance_scale
+        if scale == 1:
+            return b, prefix.device, ExpertCache(self, prefix, pad, self._times()).velocity
+        none, none_pad = self.encode_prefix(nobs, {**batch, "task": [""] * b})
+        n = max(prefix.shape[1], none.shape[1])  # the instruction's tokens set the length: pad the shorter
+
+        def padded(x, m):
+            extra = n - x.shape[1]
+            return (F.pad(x, (0, 0, 0, extra)), F.pad(m, (0, extra), value=True)) if extra else (x, m)
+
+        (told, told_pad), (none, none_pad) = padded(prefix, pad), padded(none, none_pad)
+        expert = ExpertCache(self, torch.cat([told, none]), torch.cat([told_pad, none_pad]), self._times())
+
+        def velocity(x: torch.Tensor, i: int) -> torch.Tensor:
+            v_told, v_none = expert.velocity(torch.cat([x, x]), i).chunk(2)
+            return v_none + scale * (v_told - v_none)
+
+        return b, prefix.device, velocity
+
+    def predict_normalized(self, nobs, batch, generator):
+        b, device, velocity = self.velocity_field(nobs, batch)
+        k = self.config.num_inference_steps
+        x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(device)
         for i in range(k):
-            x = x + expert.velocity(x, i) / k
+            x = x + velocity(x, i) / k
         return x
 
     def predict_guided(self, obs, prefix_actions: torch.Tensor, delay: int, generator: torch.Generator | None = None,
@@ -183,24 +210,21 @@ class VLAPolicy(Policy):
         step's clean-chunk estimate x + (1 - tau) v (estimate guidance; see UNetChunkPolicy)."""
         if guidance != "estimate":
             raise RoboError(f"vla supports deploy.rtc_guidance=estimate, not {guidance!r}")
-        from robo.policy.vla.fast import ExpertCache
-
         was_training = self.training
         self.eval()
         try:
             with torch.inference_mode():
                 nobs = self.normalize_obs(obs)
-                prefix, pad = self.encode_prefix(nobs, obs)
-                queued = prefix_actions.to(prefix.device).float()
-                target = torch.zeros(queued.shape[0], self.config.horizon, self.action_dim, device=prefix.device)
+                b, device, velocity = self.velocity_field(nobs, obs)
+                queued = prefix_actions.to(device).float()
+                target = torch.zeros(queued.shape[0], self.config.horizon, self.action_dim, device=device)
                 n = min(queued.shape[1], self.config.horizon)
                 target[:, :n] = self.normalizer.normalize("action", queued[:, :n])
-                weights = soft_mask(n, delay, self.config.horizon, device=prefix.device)
-                b, k = prefix.shape[0], self.config.num_inference_steps
-                expert = ExpertCache(self, prefix, pad, self._times())
-                x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(prefix.device)
+                weights = soft_mask(n, delay, self.config.horizon, device=device)
+                k = self.config.num_inference_steps
+                x = torch.randn((b, self.config.horizon, self.action_dim), generator=generator).to(device)
                 for i, t in enumerate(self._times()):
-                    v = expert.velocity(x, i)
+                    v = velocity(x, i)
                     estimate = x + (1 - t) * v
                     estimate = estimate + weights * (target - estimate)
                     x = x + (estimate - x) / ((1 - t) * k)

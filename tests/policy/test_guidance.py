@@ -1,0 +1,108 @@
+"""vla's classifier-free guidance: instruction_dropout in training, guidance_scale at inference."""
+
+from __future__ import annotations
+
+import json
+
+import torch
+from robo_testing import tiny_policy
+
+from robo.policy import make_policy
+
+STATE = {"observation.state": {"dtype": "float32", "shape": [1], "names": None},
+         "action": {"dtype": "float32", "shape": [1], "names": None}}
+STATS = {"observation.state": {"min": [-1.0], "max": [1.0]}, "action": {"min": [-1.0], "max": [1.0]}}
+WORDS = {"go left": -1.0, "go right": 1.0}
+
+
+def test_the_guided_velocity_is_the_untold_one_plus_the_scaled_difference():
+    torch.manual_seed(0)
+    policy = make_policy(tiny_policy("vla", cameras=[], guidance_scale=3.0), STATE, STATS).eval()
+    batch = {"observation.state": torch.randn(2, 1, 1), "task": ["go left", "go a long way round to the right"]}
+    x = torch.randn(2, policy.config.horizon, 1)
+    with torch.no_grad():
+        nobs = policy.normalize_obs(batch)
+        b, _, velocity = policy.velocity_field(nobs, batch)
+        told, told_pad = policy.encode_prefix(nobs, batch)
+        none, none_pad = policy.encode_prefix(nobs, {**batch, "task": ["", ""]})
+        for i, t in enumerate(policy._times()):
+            tau = torch.full((2,), t)
+            v_told, v_none = policy.velocity_of(x, tau, told, told_pad), policy.velocity_of(x, tau, none, none_pad)
+            assert torch.allclose(velocity(x, i), v_none + 3.0 * (v_told - v_none), atol=1e-5), t
+        policy.config.guidance_scale = 1.0  # off: the told velocity alone
+        _, _, plain = policy.velocity_field(nobs, batch)
+        assert torch.allclose(plain(x, 0), policy.velocity_of(x, torch.zeros(2), told, told_pad), atol=1e-5)
+    assert b == 2
+
+
+def test_instruction_dropout_tells_that_share_of_training_samples_nothing():
+    policy = make_policy(tiny_policy("vla", cameras=[], instruction_dropout=0.25), STATE, STATS)
+    seen = []
+    encode = policy.encode_prefix
+    policy.encode_prefix = lambda nobs, batch: (seen.append(list(batch["task"])), encode(nobs, batch))[1]
+    b = 400
+    tasks = [f"instruction {i}" for i in range(b)]
+    torch.manual_seed(0)
+    h = policy.config.horizon
+    policy.compute_loss({"observation.state": torch.zeros(b, 1, 1), "action": torch.zeros(b, h, 1), "task": tasks})
+    (told,) = seen
+    blank = [i for i, t in enumerate(told) if t == ""]
+    assert 70 <= len(blank) <= 130 and all(told[i] == tasks[i] for i in range(b) if i not in blank)
+
+
+def _follows(policy, scale: float) -> float:
+    policy.config.guidance_scale = scale
+    right = 0
+    for task, sign in WORDS.items():
+        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
+        chunks = policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))
+        right += int((torch.sign(chunks[:, :, 0].mean(1)) == sign).sum())
+    return right / 200
+
+
+def test_guidance_follows_an_instruction_the_policy_has_only_begun_to_read():
+    torch.manual_seed(0)
+    cfg = tiny_policy("vla", cameras=[], instruction_dropout=0.2)
+    policy = make_policy(cfg, STATE, STATS)
+    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+    b = 64
+    for _ in range(5):
+        tasks = [list(WORDS)[i] for i in torch.randint(0, 2, (b,))]
+        sign = torch.tensor([WORDS[t] for t in tasks]).view(b, 1, 1)
+        batch = {"observation.state": torch.zeros(b, 1, 1), "action": sign.expand(b, cfg.horizon, 1), "task": tasks}
+        loss, _ = policy.compute_loss(batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    # five steps in, the instruction moves the chunk a little (78% right here); guidance amplifies it
+    plain, guided = _follows(policy, 1.0), _follows(policy, 3.0)
+    assert plain < 0.9 and guided >= 0.95 and guided - plain >= 0.1, (plain, guided)
+
+
+def test_a_vla_checkpoint_from_before_guidance_loads_and_acts_the_same(tmp_path):
+    from robo.train.checkpoint import load_policy, save_checkpoint
+
+    policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
+    save_checkpoint(tmp_path / "c", policy, stats=STATS, fps=30, step=1)
+    config = json.loads((tmp_path / "c" / "config.json").read_text())
+    for key in ("keypoint_tokens", "instruction_dropout", "guidance_scale"):
+        del config["policy"][key]
+    (tmp_path / "c" / "config.json").write_text(json.dumps(config))
+    obs = {"observation.state": torch.zeros(1, 1), "task": ["go left"]}
+    back = load_policy(tmp_path / "c")
+    assert back.config.guidance_scale == 1.0 and back.config.instruction_dropout == 0.0
+    g = torch.Generator
+    assert torch.equal(back.predict_action_chunk(obs, g().manual_seed(0)),
+                       policy.eval().predict_action_chunk(obs, g().manual_seed(0)))
+
+
+def test_eval_sets_the_scale_on_a_trained_checkpoint_and_other_policies_refuse_it():
+    import pytest
+
+    from robo.errors import RoboError
+
+    policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
+    policy.set_execution(guidance_scale=2.5)
+    assert policy.config.guidance_scale == 2.5 and policy.execution()["guidance_scale"] == 2.5
+    with pytest.raises(RoboError, match="guidance_scale=2.0: flow has no classifier-free guidance"):
+        make_policy(tiny_policy("flow", cameras=[]), STATE, STATS).set_execution(guidance_scale=2.0)
