@@ -133,6 +133,7 @@ record:
   overwrite: false
   discard_failed: true
   max_attempts: 5
+  instructions_per_scene: 1
   realtime: false
   video_codec: h264
   max_file_mb: 0.5

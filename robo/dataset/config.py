@@ -16,6 +16,10 @@ class RecordConfig(Schema):
     overwrite: bool = param("delete an existing dataset at paths.raw_dataset first")
     discard_failed: bool = param("drop failed expert takes and record the episode again")
     max_attempts: int = param("takes per episode before giving up with an error", min=1)
+    instructions_per_scene: int = param("episodes in groups of N that start from the same scene (the group's "
+                                        "first seed), each told another goal (another cube, on pick_place_multi): "
+                                        "the scene alone no longer says what to do, the instruction does; a "
+                                        "retaken episode gets a scene of its own", min=1)
     realtime: bool = param("pace the loop to the wall clock (else as fast as the sim runs)")
     video_codec: str = param("camera videos: h264, or libsvtav1 (AV1, LeRobot's default)",
                              choices=("h264", "libx264", "libsvtav1"))

@@ -75,11 +75,12 @@ def _shapes(features: dict) -> dict:
 
 
 def record_episode(robot, teleop, writer, task: str, seed: int, index: int, fps: int,
-                   realtime: bool, tick=None) -> tuple[dict, int]:
-    """One take: reset, control loop until the task ends; frames go to the writer (not saved).
+                   realtime: bool, tick=None, options: dict | None = None) -> tuple[dict, int]:
+    """One take: reset (with the env's reset `options`), control loop until the task ends; frames
+    go to the writer (not saved).
 
     `tick(n)` is called every 15 frames (progress display)."""
-    info = robot.reset(seed=seed)
+    info = robot.reset(seed=seed, options=options) if options else robot.reset(seed=seed)
     obs = robot.get_observation()
     teleop.reset(obs, info, np.random.default_rng([seed, 1]), index, writer.num_episodes)
     start, n = time.perf_counter(), 0
@@ -111,6 +112,12 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
 
     rc = options
     task = make_env(env)
+    per_scene = int(rc.instructions_per_scene)
+    variants = getattr(task, "goal_variants", 0)
+    if per_scene > 1 and per_scene > variants:
+        can = f"has {variants} goals per scene; set it to 1..{variants}" if variants else \
+            "cannot tell one scene another goal; set it to 1"
+        raise RoboError(f"record.instructions_per_scene={per_scene}: env {env.name} {can}")
     arm = make_robot(robot, task, str(calibration_dir))
     arm.connect()
     arm.require_calibration()  # before touching the dataset folder
@@ -143,9 +150,13 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
             while writer.num_episodes < target:
                 ep = writer.num_episodes
                 for attempt in range(int(rc.max_attempts)):
-                    seed = source.episode_seed(ep - first, episode_seed(rc.seed, ep, attempt))
+                    scene, variant = ep, 0
+                    if per_scene > 1 and attempt == 0:  # the group's first scene, told the next goal
+                        scene, variant = first + (ep - first) // per_scene * per_scene, (ep - first) % per_scene
+                    seed = source.episode_seed(scene - first, episode_seed(rc.seed, scene, attempt))
                     info, n = record_episode(arm, source, writer, instruction, seed, ep - first, task.fps,
-                                             bool(rc.realtime), tick=show)
+                                             bool(rc.realtime), tick=show,
+                                             options={"goal_variant": variant} if variant else None)
                     success = bool(info.get("is_success", False))
                     if success or not discard:
                         meta = {**info["episode_metadata"], **source.metadata, "success": success,

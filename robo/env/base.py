@@ -119,6 +119,7 @@ class MujocoTask(gym.Env):
         self._step = 0
         self._success = False
         self._failure = False
+        self._reset_options = dict(options or {})  # e.g. goal_variant (record.instructions_per_scene)
         meta = self._randomize(self.np_random)
         mujoco.mj_forward(self.model, self.data)
         self._episode_metadata = {"seed": seed, **meta}

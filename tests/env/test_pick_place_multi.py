@@ -234,3 +234,29 @@ def test_record_keeps_the_environment_state_through_the_sim_robot(project):
     meta = DatasetMeta(project / "data/raw").episode_metadata(0)
     assert np.allclose(first[:2], meta["cubes"]["red"][:2], atol=1e-4)
     assert not np.allclose(frames["observation.environment_state"][-1], first, atol=0.01)  # a cube was moved
+
+
+def test_a_scene_told_each_cube_in_turn_is_the_same_scene():
+    env = make_env(preset("env", "pick_place_multi", cameras=[]))
+    metas = [env.reset(seed=11, options={"goal_variant": v} if v else None)[1]["episode_metadata"] for v in range(3)]
+    assert all(m["cubes"] == metas[0]["cubes"] and m["pads"] == metas[0]["pads"] for m in metas)
+    assert sorted(m["object"] for m in metas) == ["blue", "green", "red"]
+    assert len({m["target"] for m in metas}) == 1
+
+
+def test_record_instructions_per_scene_records_one_scene_for_each_cube(project):
+    from robo.dataset.reader import DatasetMeta
+
+    assert run_robo("calibrate", "env=pick_place_multi", OFF, cwd=project).returncode == 0
+    r = run_robo("record", "env=pick_place_multi", "record.episodes=6", "record.instructions_per_scene=3",
+                 "env.cameras=[]", OFF, cwd=project)
+    assert r.returncode == 0, r.stderr
+    meta = DatasetMeta(project / "data/raw")
+    eps = [meta.episode_metadata(e) for e in range(6)]
+    for group in (eps[:3], eps[3:]):
+        assert len({str(m["cubes"]) for m in group}) == 1 and len({m["seed"] for m in group}) == 1
+        assert sorted(m["object"] for m in group) == ["blue", "green", "red"] and all(m["success"] for m in group)
+    assert eps[0]["cubes"] != eps[3]["cubes"]
+    r = run_robo("record", "env=obstacle", "record.instructions_per_scene=2", "record.overwrite=true", OFF, cwd=project)
+    assert r.returncode != 0 and "record.instructions_per_scene=2: env obstacle cannot tell one scene another goal" \
+        in r.stderr and len(r.stderr.strip().splitlines()) == 1

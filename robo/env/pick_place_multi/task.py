@@ -61,6 +61,11 @@ class PickPlaceMultiEnv(ArmTask):
         self._grip = self.mj_id(mujoco.mjtObj.mjOBJ_SITE, "grip")
         self._reach = np.full(len(self.objects), np.inf)
 
+    @property
+    def goal_variants(self) -> int:
+        """Goals one scene can be told (record.instructions_per_scene): one per cube."""
+        return len(self.objects)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._reach = np.full(len(self.objects), np.inf)  # nearest the low grip site came to each cube
         return super().reset(seed=seed, options=options)
@@ -102,6 +107,8 @@ class PickPlaceMultiEnv(ArmTask):
         yaws = rng.uniform(*c.cube_yaw, len(self.objects))
         pads = np.asarray(c.target_centers, float) + rng.uniform(-1, 1, (len(self.targets), 2)) * c.target_jitter
         cube, pad = int(rng.integers(len(self.objects))), int(rng.integers(len(self.targets)))
+        # the same scene told another cube: the draws above are the same for every variant
+        cube = (cube + int(self._reset_options.get("goal_variant", 0))) % len(self.objects)
         self.model.geom_pos[self._pads, :2] = pads
         for adr, p, yaw in zip(self._qadr, xy, yaws, strict=True):
             self.place_cube(adr, p, float(yaw))

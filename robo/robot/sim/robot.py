@@ -114,9 +114,9 @@ class SimRobot(Robot):
         self.bus = None
 
     # ------------------------------------------------------------------ sim-only
-    def reset(self, seed: int | None = None) -> dict:
+    def reset(self, seed: int | None = None, options: dict | None = None) -> dict:
         """Start an episode of the task; returns the env's info (episode metadata)."""
-        self.last_obs, self.last_info = self.env.reset(seed=seed)
+        self.last_obs, self.last_info = self.env.reset(seed=seed, options=options)
         self.terminated = self.truncated = False
         return self.last_info
 
