@@ -143,12 +143,22 @@ def load_params(path: Path, overrides: list[str] | None = None) -> DictConfig:
     from robo.config.validate import check_deployed
 
     check_deployed(cfg, str(path))  # the file as DVC wrote it; a stage's own overrides may narrow the lists
+    parsed = []
     for item in overrides or []:
         key, sep, value = item.partition("=")
         if not sep:
             raise ConfigError(f"override '{item}' is not key=value")
-        plural = {v: k for k, v in PRESET_NODES.items()}.get(key)
-        if plural is not None and "." not in key:
+        parsed.append((item, key, value))
+    plurals = {v: k for k, v in PRESET_NODES.items()}
+    chosen = {key for _, key, _ in parsed if key in plurals}
+    # Whatever the order on the command line: the presets' own values first (policies.vla.film=true),
+    # then the selection (policy=vla copies policies.vla), then values of the selected node (policy.lr=...).
+    under = lambda key: key.split(".", 1)[0] in chosen and "." in key  # noqa: E731
+    ordered = ([o for o in parsed if o[1] not in chosen and not under(o[1])] + [o for o in parsed if o[1] in chosen]
+               + [o for o in parsed if under(o[1])])
+    for item, key, value in ordered:
+        plural = plurals.get(key)
+        if plural is not None:
             presets = cfg.get(plural) or {}
             if value not in presets:
                 raise ConfigError(

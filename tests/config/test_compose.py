@@ -105,6 +105,17 @@ def test_an_override_of_a_key_the_params_file_predates_says_recompose(project: P
         load_params(project / "params.yaml", ["train.val_episode=5"])
 
 
+def test_a_presets_values_reach_the_selected_policy_whatever_the_order(project: Path) -> None:
+    # how benchmarks/seeds.py calls the stages: `policy=vla` first, then the user's policies.vla.* values
+    params = project / "params.yaml"
+    for order in (["policy=vla", "policies.vla.film=true"], ["policies.vla.film=true", "policy=vla"]):
+        cfg = load_params(params, [*order, "policy.lr=0.01"])
+        assert cfg.policy.name == "vla" and cfg.policy.film is True and cfg.policy.lr == 0.01, order
+    cfg = load_params(params, ["policy.lr=0.01", "policy=vla"])
+    assert cfg.policy.lr == 0.01  # a value of the selected node is not undone by the selection
+    assert load_params(params, ["policy=vla"]).policy.film is False
+
+
 def test_stage_view_hides_undeclared_nodes(project: Path) -> None:
     cfg = validate(compose([], root=project))
     stage = Stage("probe", "probe", params=["train"])
