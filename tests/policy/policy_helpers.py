@@ -26,3 +26,43 @@ CAMERA_STATS = {"observation.state": {"mean": [0.0, 0.0], "std": [1.0, 1.0], "mi
                 "action": {"mean": [0.0], "std": [0.5], "min": [-1.0], "max": [1.0]},
                 "observation.images.top": {k: torch.full((3, 1, 1), v).numpy() for k, v in
                                            (("mean", 0.1), ("std", 0.3), ("min", 0.0), ("max", 1.0))}}
+
+
+# a one-number state that is always 0 and a chunk that is all -1 for "go left", all +1 for "go right":
+# only the instruction says which
+LEFT_RIGHT = {"go left": -1.0, "go right": 1.0}
+STATE_1D = {"observation.state": {"dtype": "float32", "shape": [1]}, "action": {"dtype": "float32", "shape": [1]}}
+STATS_1D = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in STATE_1D}
+
+
+def train_left_right(name: str, steps: int, **values):
+    """Policy `name` (tiny, no cameras) trained `steps` steps of 64 on the go left / go right task."""
+    from robo_testing import tiny_policy
+
+    from robo.policy import make_policy
+
+    torch.manual_seed(0)
+    cfg = tiny_policy(name, cameras=[], **values)
+    policy = make_policy(cfg, STATE_1D, STATS_1D)
+    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+    b = 64
+    for _ in range(steps):
+        tasks = [list(LEFT_RIGHT)[i] for i in torch.randint(0, 2, (b,))]
+        sign = torch.tensor([LEFT_RIGHT[t] for t in tasks]).view(b, 1, 1)
+        batch = {"observation.state": torch.zeros(b, cfg.n_obs_steps, 1), "action": sign.expand(b, cfg.horizon, 1),
+                 "task": tasks}
+        loss, _ = policy.compute_loss(batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return policy
+
+
+def follows_left_right(policy) -> float:
+    """The share of 200 chunks (100 per instruction) that go the way they are told."""
+    right = 0
+    for task, sign in LEFT_RIGHT.items():
+        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
+        chunks = policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))
+        right += int((torch.sign(chunks[:, :, 0].mean(1)) == sign).sum())
+    return right / 200

@@ -5,14 +5,12 @@ from __future__ import annotations
 import json
 
 import torch
+from policy_helpers import STATE_1D, STATS_1D, follows_left_right, train_left_right
 from robo_testing import tiny_policy
 
 from robo.policy import make_policy
 
-STATE = {"observation.state": {"dtype": "float32", "shape": [1], "names": None},
-         "action": {"dtype": "float32", "shape": [1], "names": None}}
-STATS = {"observation.state": {"min": [-1.0], "max": [1.0]}, "action": {"min": [-1.0], "max": [1.0]}}
-WORDS = {"go left": -1.0, "go right": 1.0}
+STATE, STATS = STATE_1D, STATS_1D
 
 
 def test_the_guided_velocity_is_the_untold_one_plus_the_scaled_difference():
@@ -50,32 +48,13 @@ def test_instruction_dropout_tells_that_share_of_training_samples_nothing():
     assert 70 <= len(blank) <= 130 and all(told[i] == tasks[i] for i in range(b) if i not in blank)
 
 
-def _follows(policy, scale: float) -> float:
-    policy.config.guidance_scale = scale
-    right = 0
-    for task, sign in WORDS.items():
-        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
-        chunks = policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))
-        right += int((torch.sign(chunks[:, :, 0].mean(1)) == sign).sum())
-    return right / 200
-
-
 def test_guidance_follows_an_instruction_the_policy_has_only_begun_to_read():
-    torch.manual_seed(0)
-    cfg = tiny_policy("vla", cameras=[], instruction_dropout=0.2)
-    policy = make_policy(cfg, STATE, STATS)
-    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
-    b = 64
-    for _ in range(5):
-        tasks = [list(WORDS)[i] for i in torch.randint(0, 2, (b,))]
-        sign = torch.tensor([WORDS[t] for t in tasks]).view(b, 1, 1)
-        batch = {"observation.state": torch.zeros(b, 1, 1), "action": sign.expand(b, cfg.horizon, 1), "task": tasks}
-        loss, _ = policy.compute_loss(batch)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+    policy = train_left_right("vla", 5, instruction_dropout=0.2)
+    policy.config.guidance_scale = 1.0
+    plain = follows_left_right(policy)
+    policy.config.guidance_scale = 3.0
+    guided = follows_left_right(policy)
     # five steps in, the instruction moves the chunk a little (78% right here); guidance amplifies it
-    plain, guided = _follows(policy, 1.0), _follows(policy, 3.0)
     assert plain < 0.9 and guided >= 0.95 and guided - plain >= 0.1, (plain, guided)
 
 

@@ -7,6 +7,7 @@ import json
 
 import pytest
 import torch
+from policy_helpers import STATE_1D, STATS_1D, follows_left_right, train_left_right
 from robo_testing import tiny_policy
 
 from robo.errors import RoboError
@@ -48,34 +49,11 @@ def test_own_bert_agrees_with_transformers(encoder):
     assert mask.all() and torch.allclose(got, want, atol=1e-4)
 
 
-STATE = {"observation.state": {"dtype": "float32", "shape": [1]}, "action": {"dtype": "float32", "shape": [1]}}
-STATS = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in STATE}
-WORDS = {"go left": -1.0, "go right": 1.0}
+STATE, STATS = STATE_1D, STATS_1D
 
 
 def _train(name: str, steps: int = 250, **values):
-    """The state is always 0; the chunk is all -1 for "go left", all +1 for "go right"."""
-    torch.manual_seed(0)
-    cfg = tiny_policy(name, cameras=[], **values)
-    policy = make_policy(cfg, STATE, STATS)
-    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
-    b = 64
-    for _ in range(steps):
-        which = torch.randint(0, 2, (b,))
-        tasks = [list(WORDS)[i] for i in which]
-        sign = torch.tensor([WORDS[t] for t in tasks]).view(b, 1, 1)
-        batch = {"observation.state": torch.zeros(b, cfg.n_obs_steps, 1), "action": sign.expand(b, cfg.horizon, 1),
-                 "task": tasks}
-        loss, _ = policy.compute_loss(batch)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    right = 0
-    for task, sign in WORDS.items():
-        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
-        chunks = policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))
-        right += int((torch.sign(chunks[:, :, 0].mean(1)) == sign).sum())
-    return right / 200
+    return follows_left_right(train_left_right(name, steps, **values))
 
 
 def test_vla_follows_an_instruction_the_no_task_control_cannot_read():
