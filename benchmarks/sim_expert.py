@@ -1,7 +1,8 @@
 """Scripted experts: success rate over seeded episodes (no cameras), obstacle's left/right split,
 pick_place_multi's episodes that moved the named cube to the named pad (`realised`).
 
-    .venv/bin/python benchmarks/sim_expert.py [--episodes 100] [--env obstacle pick_place ...] [--roll-noise 0.5]
+    .venv/bin/python benchmarks/sim_expert.py [--episodes 100] [--env obstacle pick_place ...] \
+        [--roll-noise 0.5] [--approach-noise 0.03]
     .venv-aloha/bin/python benchmarks/sim_expert.py --env aloha_transfer_cube   # outside tasks: their venv
 
 Seeds are the ones `robo record` uses with record.seed=0 (episode k, first take); the sides are
@@ -33,10 +34,15 @@ def main() -> None:
     ap.add_argument("--env", nargs="+", default=["obstacle", "pick_place", "pick_place_multi"])
     ap.add_argument("--roll-noise", type=float, default=None,
                     help="env.expert_roll_noise for pick_place and pick_place_multi (default: their config's)")
+    ap.add_argument("--approach-noise", type=float, default=None,
+                    help="env.expert_approach_noise (m) for pick_place and pick_place_multi (default: their config's)")
     args = ap.parse_args()
     for name in args.env:
-        noisy = args.roll_noise is not None and name.startswith("pick_place")
-        extra = {"expert_roll_noise": args.roll_noise} if noisy else {}
+        extra = {}
+        if name.startswith("pick_place"):
+            for key, value in (("expert_roll_noise", args.roll_noise), ("expert_approach_noise", args.approach_noise)):
+                if value is not None:
+                    extra[key] = value
         cfg = preset("env", name, cameras=[], **extra)
         env = make_env(cfg)
         teleop = ScriptedTeleop(None, env, seed=0)

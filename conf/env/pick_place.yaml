@@ -19,3 +19,4 @@ bin_center: [0.1, -0.16]
 bin_jitter: [0.01, 0.01]
 expert_speed: 1.0
 expert_roll_noise: 0.0
+expert_approach_noise: 0.0       # std (m) of the miss of its first waypoint over the cube, per demo; then it moves over it

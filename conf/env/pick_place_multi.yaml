@@ -25,3 +25,4 @@ cube_spacing: 0.065              # the open fingers reach 4 cm from the grasp ce
 expert_speed: 1.0
 environment_state: false         # true: + observation.environment_state, the cubes' and pads' poses
 expert_roll_noise: 0.0           # std (rad) of the expert's grasp-roll offset per demo (pick_place's option)
+expert_approach_noise: 0.0       # std (m) of the miss of its first waypoint over the cube, per demo; then it moves over it

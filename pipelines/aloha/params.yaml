@@ -436,6 +436,7 @@ policies:
     n_expert_layers: 3
     image_grid: 4
     keypoint_tokens: false
+    entity_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

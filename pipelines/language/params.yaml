@@ -62,6 +62,7 @@ env:
   expert_speed: 1.0
   environment_state: false
   expert_roll_noise: 0.5
+  expert_approach_noise: 0.0
 robot:
   name: sim
   id: sim_arm_0
@@ -471,6 +472,7 @@ policies:
     n_expert_layers: 3
     image_grid: 4
     keypoint_tokens: false
+    entity_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

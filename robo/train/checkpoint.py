@@ -36,7 +36,8 @@ CONFIG, MODEL, STATS = "config.json", "model.safetensors", "stats.safetensors"
 # policy keys added after this format was fixed, with the value that reproduces what a checkpoint
 # written before them did, so it loads and behaves as it was trained
 ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0, "film": False}
-ADDED_KEYS_OF = {"vla": {"keypoint_tokens": False, "instruction_dropout": 0.0, "guidance_scale": 1.0}}
+ADDED_KEYS_OF = {"vla": {"keypoint_tokens": False, "instruction_dropout": 0.0, "guidance_scale": 1.0,
+                         "entity_tokens": False}}
 STATE, STATE_META = "training_state.safetensors", "training_state.json"
 
 

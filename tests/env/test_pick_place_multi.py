@@ -63,6 +63,35 @@ def test_roll_noise_turns_the_named_cubes_grasp_and_the_expert_still_places_it()
     assert max(abs(o) for o in offsets) > 0.1  # drawn, not zero
 
 
+def test_approach_noise_arrives_off_the_named_cube_then_moves_over_it_and_places_it():
+    env = make_env(preset("env", "pick_place_multi", cameras=[], expert_approach_noise=0.03))
+    exact = make_env(preset("env", "pick_place_multi", cameras=[]))
+    misses = []
+    for seed in range(3):
+        obs, info = exact.reset(seed=seed)
+        plain = exact.expert()
+        plain.reset(obs, info, np.random.default_rng(seed))
+        assert "approach_offset" not in plain.metadata  # no noise: the plan as before
+        obs, info = env.reset(seed=seed)
+        expert = env.expert()
+        expert.reset(obs, info, np.random.default_rng(seed))
+        offset = np.asarray(expert.metadata["approach_offset"])
+        cube = env.cube_positions()[env.objects.index(info["episode_metadata"]["object"])][:2]
+        grips = []
+        for _ in range(env.max_steps):
+            obs, _, terminated, truncated, info = env.step(expert.act(obs))
+            grips.append(env.data.site_xpos[env._grip][:2].copy())
+            if terminated or truncated:
+                break
+        assert info["is_success"], seed
+        # one second in it is over the missed point, not the cube; 0.4 s later over the cube
+        assert np.linalg.norm(grips[29] - (cube + offset)) < 0.005, seed
+        assert np.linalg.norm(grips[29 + 12] - cube) < 0.005, seed
+        misses.append(float(np.linalg.norm(offset)))
+    assert max(misses) > 0.01  # drawn, not zero
+    assert len(expert._plan) == len(plain._plan) + 12  # the move over the cube: 0.4 s at 30 fps
+
+
 def test_an_expert_sent_to_another_cube_fails_early():
     env = make_env(preset("env", "pick_place_multi", cameras=[]))
     for seed in (0, 1):

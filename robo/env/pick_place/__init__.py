@@ -20,6 +20,10 @@ class PickPlaceConfig(TaskConfig):
     expert_speed: float = param("expert: speed factor of its motions (2 = twice as fast)", min=0.01)
     expert_roll_noise: float = param("expert: std of a random offset to its grasp roll (rad), drawn per demo: "
                                      "demonstrations then grasp off the cube's axis and carry it so", min=0.0)
+    expert_approach_noise: float = param("expert: std (m, per axis) of where its first waypoint over the cube "
+                                         "misses it, drawn per demo; it then moves over the cube (0.4 s) before "
+                                         "coming down, so demos show the correction a policy's imprecise first "
+                                         "chunk needs", min=0.0)
 
     def check(self) -> None:
         for key in ("cube_x", "cube_y", "cube_yaw", "bin_center", "bin_jitter"):

@@ -282,7 +282,7 @@ class PickPlaceExpert:
         # still falls inside, where one level with the wall top catches on it
         drop_z = BIN_HEIGHT + 0.015 + self.env.cfg.cube_size / 2 + 0.005
         self.plan(np.asarray(meta["cube"]), float(meta["cube_yaw"]), np.asarray(meta["bin"]), drop_z,
-                  self.roll_offset(rng))
+                  self.roll_offset(rng), self.approach_offset(rng))
 
     def roll_offset(self, rng: np.random.Generator | None) -> float:
         """The demo's grasp-roll offset (rad), N(0, env.expert_roll_noise); 0 without noise."""
@@ -291,9 +291,20 @@ class PickPlaceExpert:
         noise = float(self.env.cfg.expert_roll_noise)
         return float(rng.normal(0.0, noise)) if noise > 0 and rng is not None else 0.0
 
-    def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float, roll_offset: float = 0.0) -> None:
+    def approach_offset(self, rng: np.random.Generator | None) -> np.ndarray | None:
+        """The demo's (x, y) miss of its first waypoint over the cube (m), N(0, env.expert_approach_noise)
+        per axis; None without noise."""
+        # A policy's first chunk aims from the start pose at a cube it has only seen, a few cm off;
+        # demos that arrive off and then move over the cube show it how to correct from there.
+        noise = float(self.env.cfg.expert_approach_noise)
+        return rng.normal(0.0, noise, 2) if noise > 0 and rng is not None else None
+
+    def plan(self, cube: np.ndarray, yaw: float, place: np.ndarray, drop_z: float, roll_offset: float = 0.0,
+             approach_offset: np.ndarray | None = None) -> None:
         """Pick the cube at `cube` (x, y; turned by yaw), let go of it over `place` with the grip
-        site at height drop_z; `roll_offset` (rad) turns the grasp off the cube's axis."""
+        site at height drop_z; `roll_offset` (rad) turns the grasp off the cube's axis;
+        `approach_offset` (x, y, m) first comes down over a point that far off and then moves over
+        the cube."""
         env, c = self.env, self.env.cfg
         grasp_z = c.cube_size / 2 + 0.005
         carry_z = 0.10
@@ -308,8 +319,13 @@ class PickPlaceExpert:
         # (position, yaw, gripper target, seconds to get there, transport). Lift, carry and lower
         # are one move that never stops: a demo that halts in mid-air holding the cube leaves a
         # still state whose next move the policy must guess from one frame (act stalled there).
+        hover = (cube[0], cube[1], grasp_z + 0.07)
+        approach = [] if approach_offset is None else [
+            ((cube[0] + approach_offset[0], cube[1] + approach_offset[1], hover[2]), grasp_yaw, GRIP_OPEN, 1.0 * s,
+             False)]
         keys = [
-            ((cube[0], cube[1], grasp_z + 0.07), grasp_yaw, GRIP_OPEN, 1.0 * s, False),
+            *approach,
+            (hover, grasp_yaw, GRIP_OPEN, (0.4 if approach else 1.0) * s, False),
             ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_OPEN, 0.6 * s, False),
             ((cube[0], cube[1], grasp_z), grasp_yaw, GRIP_CLOSED, 0.35 * s, False),
             ((place[0], place[1], drop_z), place_yaw, GRIP_CLOSED, 2.0 * s, True),
@@ -349,6 +365,8 @@ class PickPlaceExpert:
         self.metadata = {"grasp_yaw": round(float(grasp_yaw), 6)}
         if float(c.expert_roll_noise) > 0:  # demos drawn with noise say theirs; without, as before
             self.metadata["roll_offset"] = round(float(roll_offset), 6)
+        if approach_offset is not None:
+            self.metadata["approach_offset"] = [round(float(v), 6) for v in approach_offset]
         self.ik_error = worst
 
     def act(self, obs: dict) -> np.ndarray:

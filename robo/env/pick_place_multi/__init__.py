@@ -47,6 +47,10 @@ class PickPlaceMultiConfig(TaskConfig):
                                     "alone say where things are")
     expert_roll_noise: float = param("expert: std of a random offset to its grasp roll (rad), drawn per demo "
                                      "(as pick_place's)", min=0.0)
+    expert_approach_noise: float = param("expert: std (m, per axis) of where its first waypoint over the cube "
+                                         "misses it, drawn per demo; it then moves over the cube (0.4 s) before "
+                                         "coming down, so demos show the correction a policy's imprecise first "
+                                         "chunk needs", min=0.0)
 
     def check(self) -> None:
         for key in ("target_jitter", "cube_x", "cube_y", "cube_yaw"):

@@ -220,4 +220,4 @@ class PickPlaceMultiExpert(PickPlaceExpert):
         # the grip site holds the cube 5 mm above its centre (pick_place's grasp height)
         drop_z = PAD_TOP + RELEASE + self.env.cfg.cube_size / 2 + 0.005
         self.plan(np.array([x, y]), float(yaw), np.asarray(meta["pads"][meta["target"]]), drop_z,
-                  self.roll_offset(rng))
+                  self.roll_offset(rng), self.approach_offset(rng))

@@ -47,6 +47,9 @@ class VLAConfig(PolicyConfig):
     image_grid: int = param("each camera's feature map is pooled to image_grid x image_grid tokens", min=1)
     keypoint_tokens: bool = param("one more token per camera: its map's spatial-softmax keypoints (vision.keypoints "
                                   "through vision.feature_dim), where things are in it, to the pixel's fraction")
+    entity_tokens: bool = param("observation.environment_state as one prefix token per entity (its names' "
+                                "prefix: red.x, red.y -> red), each with its name read by the language encoder, "
+                                "instead of inside the state token")
     dropout: float = param("transformer dropout", min=0.0)
     num_inference_steps: int = param("Euler steps from noise to the chunk", min=1)
     time_beta_alpha: float = param("training times tau = time_max * (1 - Beta(alpha, beta)): alpha", min=0.0)
@@ -66,6 +69,9 @@ class VLAConfig(PolicyConfig):
         if (self.film or self.keypoint_tokens) and self.backbone.path is not None:
             raise Invalid("film" if self.film else "keypoint_tokens", "the backbone's own vision encoder reads "
                           "the cameras: set film and keypoint_tokens false with backbone.path")
+        if self.entity_tokens and self.backbone.path is not None:
+            raise Invalid("entity_tokens", "the backbone reads the state as one token: set entity_tokens false "
+                          "with backbone.path")
         if self.instruction_dropout >= 1:
             raise Invalid("instruction_dropout", "must be below 1 (some samples keep their instruction)")
         if self.dim_model % self.n_heads:

@@ -1,4 +1,4 @@
-"""vla: prefix = [state token, 4x4 cells per camera, instruction tokens] through a small
+"""vla: prefix = [state token, (entity tokens,) 4x4 cells per camera, instruction tokens] through a small
 transformer; the action expert is a flow-matching transformer over the chunk's action tokens.
 
 Flow convention as `flow`: tau = 0 is noise, tau = 1 the chunk; x_tau = tau a + (1 - tau) eps,
@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from robo.dataset.features import ENV_STATE
 from robo.errors import RoboError
 from robo.policy.base import Policy
 from robo.policy.language import LanguageEncoder
@@ -60,7 +61,16 @@ class VLAPolicy(Policy):
         """The built-in prefix: frozen MiniLM + state / image-cell projections + a small transformer."""
         self.language = LanguageEncoder(config.encoder, config.max_tokens)  # frozen: not a submodule
         self.lang_in = nn.Linear(self.language.dim, d)
-        self.state_in = nn.Linear(self.state_dim, d) if self.state_dim else None
+        self.entity_tokens = None
+        self.flat_state_keys = list(self.state_keys)  # what the state token reads
+        if config.entity_tokens and config.state:
+            from robo.policy.vla.entities import EntityTokens, entity_layout, name_features
+
+            layout = entity_layout(self.features.get(ENV_STATE) if ENV_STATE in self.state_keys else None)
+            self.entity_tokens = EntityTokens(layout, name_features(self.language, layout), d)
+            self.flat_state_keys.remove(ENV_STATE)
+        flat = sum(int(math.prod(self.features[k]["shape"])) for k in self.flat_state_keys)
+        self.state_in = nn.Linear(flat, d) if flat else None
         if self.image_encoder is not None:
             c = self.image_encoder.map_shape[0]
             g = config.image_grid
@@ -119,8 +129,10 @@ class VLAPolicy(Policy):
         lang, mask = self.language(self._tasks(batch, b))
         lang, mask = lang.to(ref.device), mask.to(ref.device)
         if self.state_in is not None:
-            state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.state_keys], -1)
+            state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.flat_state_keys], -1)
             tokens.append(self.state_in(state)[:, None] + self.kind[0])
+        if self.entity_tokens is not None:
+            tokens.append(self.entity_tokens(nobs[ENV_STATE][:, -1].flatten(1), self.lang_in))
         if self.image_encoder is not None:
             cond = None
             if self.film_in is not None:  # the mean over the instruction's tokens of a learnt feature

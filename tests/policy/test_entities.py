@@ -1,0 +1,97 @@
+"""vla's entity tokens: observation.environment_state read as one token per named object."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from robo_testing import tiny_policy
+
+from robo.errors import RoboError
+from robo.policy import make_policy
+from robo.policy.vla.entities import entity_layout
+
+COLOURS = ["red", "green", "blue"]
+NAMES = [f"{c}.{v}" for c in COLOURS for v in "xy"] + ["left_pad.x", "left_pad.y"]
+FEATS = {"observation.state": {"dtype": "float32", "shape": [2]},
+         "observation.environment_state": {"dtype": "float32", "shape": [8], "names": NAMES},
+         "action": {"dtype": "float32", "shape": [2]}}
+STATS = {k: {"mean": [0.0] * n, "std": [1.0] * n, "min": [-1.0] * n, "max": [1.0] * n}
+         for k, n in (("observation.state", 2), ("observation.environment_state", 8), ("action", 2))}
+
+
+def test_the_names_say_the_entities():
+    layout = entity_layout(FEATS["observation.environment_state"])
+    assert layout == [("red", [0, 1]), ("green", [2, 3]), ("blue", [4, 5]), ("left_pad", [6, 7])]
+    # LeRobot's other spelling of names
+    assert entity_layout({"shape": [2], "names": {"axes": ["a.x", "b.x"]}}) == [("a", [0]), ("b", [1])]
+
+
+@pytest.mark.parametrize("feature, message", [
+    (None, "has no observation.environment_state"),
+    ({"shape": [2], "names": ["red.x", "redy"]}, "field 'redy' is not named entity.field"),
+    ({"shape": [3], "names": ["red.x", "red.y"]}, "do not name its 3 fields"),
+    ({"shape": [2]}, "do not name its 2 fields"),
+])
+def test_unusable_names_are_one_line_errors(feature, message):
+    with pytest.raises(RoboError, match=message) as err:
+        entity_layout(feature)
+    assert "\n" not in str(err.value)
+
+
+def test_a_dataset_without_environment_state_is_a_one_line_error():
+    feats = {k: v for k, v in FEATS.items() if k != "observation.environment_state"}
+    stats = {k: v for k, v in STATS.items() if k != "observation.environment_state"}
+    with pytest.raises(RoboError, match="entity_tokens: the dataset has no observation.environment_state"):
+        make_policy(tiny_policy("vla", cameras=[], entity_tokens=True), feats, stats)
+
+
+def test_each_token_reads_its_own_entity_only():
+    policy = make_policy(tiny_policy("vla", cameras=[], entity_tokens=True), FEATS, STATS)
+    assert policy.entity_tokens.entities == ["red", "green", "blue", "left_pad"]
+    assert policy.state_in.in_features == 2  # the arm's state token no longer carries the objects
+    state = torch.randn(4, 8)
+    moved = state.clone()
+    moved[:, 2:4] += 1.0  # the green cube moves
+    a, b = policy.entity_tokens(state, policy.lang_in), policy.entity_tokens(moved, policy.lang_in)
+    changed = (a - b).abs().amax(dim=(0, 2))
+    assert changed[1] > 1e-3 and torch.all(changed[[0, 2, 3]] == 0), changed
+    # each token also carries its name as the language encoder reads it: red and blue differ at rest
+    still = policy.entity_tokens(torch.zeros(1, 8), policy.lang_in)[0]
+    assert (still[0] - still[2]).abs().max() > 1e-3
+
+
+def test_vla_with_entity_tokens_goes_to_the_object_it_is_told():
+    """The objects' positions in observation.environment_state, the instruction names one: the
+    chunk goes to it."""
+    torch.manual_seed(0)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True)
+    policy = make_policy(cfg, FEATS, STATS)
+    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
+    t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
+
+    def draw(b):
+        pos, named = torch.rand(b, 4, 2) * 2 - 1, torch.randint(0, 3, (b,))
+        return pos, named, [f"put the {COLOURS[i]} cube on the left pad" for i in named]
+
+    for _ in range(250):
+        pos, named, tasks = draw(64)
+        goal = pos[torch.arange(64), named]
+        loss, _ = policy({"observation.state": torch.zeros(64, t, 2),
+                          "observation.environment_state": pos.flatten(1)[:, None].expand(64, t, 8),
+                          "action": goal[:, None].expand(64, h, 2).clone(),
+                          "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks})
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    pos, named, tasks = draw(200)
+    obs = {"observation.state": torch.zeros(200, 2), "observation.environment_state": pos.flatten(1), "task": tasks}
+    first = policy.eval().predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]
+    nearest = (first[:, None] - pos[:, :3]).norm(dim=2).argmin(1)
+    assert float((nearest == named).float().mean()) >= 0.8
+
+
+def test_entity_tokens_with_a_backbone_is_a_config_error():
+    from robo.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="entity_tokens.*set entity_tokens false with backbone.path"):
+        tiny_policy("vla", cameras=[], entity_tokens=True, backbone={"path": "/nowhere"})
