@@ -35,6 +35,17 @@ STATE_1D = {"observation.state": {"dtype": "float32", "shape": [1]}, "action": {
 STATS_1D = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in STATE_1D}
 
 
+def fit(policy, make_batch, steps: int, lr: float = 2e-3):
+    """`steps` AdamW steps of `policy` on the batches `make_batch()` draws; returns the policy."""
+    opt = torch.optim.AdamW(policy.parameters(), lr=lr)
+    for _ in range(steps):
+        loss, _ = policy(make_batch())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return policy
+
+
 def train_left_right(name: str, steps: int, **values):
     """Policy `name` (tiny, no cameras) trained `steps` steps of 64 on the go left / go right task."""
     from robo_testing import tiny_policy

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from policy_helpers import fit
 from robo_testing import tiny_policy
 
 from robo.errors import RoboError
@@ -65,24 +66,21 @@ def test_vla_with_entity_tokens_goes_to_the_object_it_is_told():
     chunk goes to it."""
     torch.manual_seed(0)
     cfg = tiny_policy("vla", cameras=[], entity_tokens=True)
-    policy = make_policy(cfg, FEATS, STATS)
-    opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
 
     def draw(b):
         pos, named = torch.rand(b, 4, 2) * 2 - 1, torch.randint(0, 3, (b,))
         return pos, named, [f"put the {COLOURS[i]} cube on the left pad" for i in named]
 
-    for _ in range(250):
+    def batch():
         pos, named, tasks = draw(64)
         goal = pos[torch.arange(64), named]
-        loss, _ = policy({"observation.state": torch.zeros(64, t, 2),
-                          "observation.environment_state": pos.flatten(1)[:, None].expand(64, t, 8),
-                          "action": goal[:, None].expand(64, h, 2).clone(),
-                          "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks})
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+        return {"observation.state": torch.zeros(64, t, 2),
+                "observation.environment_state": pos.flatten(1)[:, None].expand(64, t, 8),
+                "action": goal[:, None].expand(64, h, 2).clone(),
+                "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks}
+
+    policy = fit(make_policy(cfg, FEATS, STATS), batch, 250)
     pos, named, tasks = draw(200)
     obs = {"observation.state": torch.zeros(200, 2), "observation.environment_state": pos.flatten(1), "task": tasks}
     first = policy.eval().predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]

@@ -7,7 +7,7 @@ import json
 
 import pytest
 import torch
-from policy_helpers import STATE_1D, STATS_1D, follows_left_right, train_left_right
+from policy_helpers import STATE_1D, STATS_1D, fit, follows_left_right, train_left_right
 from robo_testing import tiny_policy
 
 from robo.errors import RoboError
@@ -143,18 +143,16 @@ def test_vla_goes_to_the_one_of_three_positions_it_is_told():
     def nearest_named(name):
         torch.manual_seed(0)
         cfg = tiny_policy(name, cameras=[])
-        policy = make_policy(cfg, feats, stats)
-        opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)
         t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
-        for _ in range(400):
+
+        def batch():
             pos, named, tasks = draw(64)
             goal = pos[torch.arange(64), named]
-            loss, _ = policy({"observation.state": pos.flatten(1)[:, None].expand(64, t, 6),
-                              "action": goal[:, None].expand(64, h, 2).clone(),
-                              "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks})
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
+            return {"observation.state": pos.flatten(1)[:, None].expand(64, t, 6),
+                    "action": goal[:, None].expand(64, h, 2).clone(),
+                    "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks}
+
+        policy = fit(make_policy(cfg, feats, stats), batch, 400)
         pos, named, tasks = draw(200)
         obs = {"observation.state": pos.flatten(1), "task": tasks}
         first = policy.eval().predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]
