@@ -437,6 +437,7 @@ policies:
     image_grid: 4
     keypoint_tokens: false
     entity_tokens: false
+    entity_grounding: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
+import yaml
 from policy_helpers import fit
 from robo_testing import tiny_policy
 
 from robo.errors import RoboError
 from robo.policy import make_policy
-from robo.policy.vla.entities import entity_layout
+from robo.policy.vla.entities import EntityTokens, entity_layout, name_features
 
 COLOURS = ["red", "green", "blue"]
 NAMES = [f"{c}.{v}" for c in COLOURS for v in "xy"] + ["left_pad.x", "left_pad.y"]
@@ -61,11 +64,12 @@ def test_each_token_reads_its_own_entity_only():
     assert (still[0] - still[2]).abs().max() > 1e-3
 
 
-def test_vla_with_entity_tokens_goes_to_the_object_it_is_told():
-    """The objects' positions in observation.environment_state, the instruction names one: the
-    chunk goes to it."""
+def nearest_told(steps: int, **values) -> float:
+    """vla with entity tokens trained `steps` steps on: the objects' positions in
+    observation.environment_state, the instruction names one, the chunk goes to it. The share of
+    fresh draws whose first action is nearest the named object."""
     torch.manual_seed(0)
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, **values)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
 
     def draw(b):
@@ -80,12 +84,49 @@ def test_vla_with_entity_tokens_goes_to_the_object_it_is_told():
                 "action": goal[:, None].expand(64, h, 2).clone(),
                 "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks}
 
-    policy = fit(make_policy(cfg, FEATS, STATS), batch, 250)
+    policy = fit(make_policy(cfg, FEATS, STATS), batch, steps)
     pos, named, tasks = draw(200)
     obs = {"observation.state": torch.zeros(200, 2), "observation.environment_state": pos.flatten(1), "task": tasks}
     first = policy.eval().predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]
     nearest = (first[:, None] - pos[:, :3]).norm(dim=2).argmin(1)
-    assert float((nearest == named).float().mean()) >= 0.8
+    return float((nearest == named).float().mean())
+
+
+def test_vla_with_entity_tokens_goes_to_the_object_it_is_told():
+    assert nearest_told(250) >= 0.8
+
+
+def test_grounding_scores_the_named_object_above_the_others_in_every_phrasing():
+    from robo.policy.language import LanguageEncoder
+    from robo.policy.vla.entities import name_words
+
+    layout = [("red", [0]), ("green", [1]), ("blue", [2]), ("left_pad", [3]), ("right_pad", [4])]
+    language = LanguageEncoder("all-MiniLM-L6-v2")
+    tokens = EntityTokens(layout, name_features(language, layout), 8, name_words(language, layout))
+    cfg = yaml.safe_load((Path(__file__).resolve().parents[2] / "conf/env/pick_place_multi.yaml").read_text())
+    for template in cfg["instructions"] + cfg["heldout_instructions"]:  # held-out phrasings too
+        for cube in COLOURS:
+            for pad in ("left", "right"):
+                feats, mask = language([template.format(object=cube, target=pad)])
+                score = tokens.match(feats, mask)[0]
+                named, named_pad = COLOURS.index(cube), 3 if pad == "left" else 4
+                assert all(score[named] > score[i] + 0.2 for i in range(3) if i != named), (template, score)
+                assert score[named_pad] > score[7 - named_pad], (template, score)  # pads share "pad": closer
+    feats, mask = language([""])  # told nothing: no word matches
+    assert torch.equal(tokens.match(feats, mask), torch.zeros(1, 5))
+
+
+def test_grounded_entity_tokens_learn_the_choice_in_fewer_steps():
+    """At 60 steps, before attention alone has learnt which token the instruction names."""
+    grounded, plain = nearest_told(60, entity_grounding=True), nearest_told(60)
+    assert grounded >= 0.6 and grounded >= plain + 0.2, (grounded, plain)
+
+
+def test_grounding_without_entity_tokens_is_a_config_error():
+    from robo.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="entity_grounding.*set entity_tokens true too"):
+        tiny_policy("vla", cameras=[], entity_grounding=True)
 
 
 def test_entity_tokens_with_a_backbone_is_a_config_error():

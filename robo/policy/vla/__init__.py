@@ -50,6 +50,8 @@ class VLAConfig(PolicyConfig):
     entity_tokens: bool = param("observation.environment_state as one prefix token per entity (its names' "
                                 "prefix: red.x, red.y -> red), each with its name read by the language encoder, "
                                 "instead of inside the state token")
+    entity_grounding: bool = param("entity_tokens: each entity token also gets how well its name matches the "
+                                   "instruction's words (the frozen encoder's best cosine per word of the name)")
     dropout: float = param("transformer dropout", min=0.0)
     num_inference_steps: int = param("Euler steps from noise to the chunk", min=1)
     time_beta_alpha: float = param("training times tau = time_max * (1 - Beta(alpha, beta)): alpha", min=0.0)
@@ -72,6 +74,8 @@ class VLAConfig(PolicyConfig):
         if self.entity_tokens and self.backbone.path is not None:
             raise Invalid("entity_tokens", "the backbone reads the state as one token: set entity_tokens false "
                           "with backbone.path")
+        if self.entity_grounding and not self.entity_tokens:
+            raise Invalid("entity_grounding", "grounds the entity tokens: set entity_tokens true too")
         if self.instruction_dropout >= 1:
             raise Invalid("instruction_dropout", "must be below 1 (some samples keep their instruction)")
         if self.dim_model % self.n_heads:

@@ -64,10 +64,11 @@ class VLAPolicy(Policy):
         self.entity_tokens = None
         self.flat_state_keys = list(self.state_keys)  # what the state token reads
         if config.entity_tokens and config.state:
-            from robo.policy.vla.entities import EntityTokens, entity_layout, name_features
+            from robo.policy.vla.entities import EntityTokens, entity_layout, name_features, name_words
 
             layout = entity_layout(self.features.get(ENV_STATE) if ENV_STATE in self.state_keys else None)
-            self.entity_tokens = EntityTokens(layout, name_features(self.language, layout), d)
+            words = name_words(self.language, layout) if config.entity_grounding else None
+            self.entity_tokens = EntityTokens(layout, name_features(self.language, layout), d, words)
             self.flat_state_keys.remove(ENV_STATE)
         flat = sum(int(math.prod(self.features[k]["shape"])) for k in self.flat_state_keys)
         self.state_in = nn.Linear(flat, d) if flat else None
@@ -132,7 +133,7 @@ class VLAPolicy(Policy):
             state = torch.cat([nobs[k][:, -1].flatten(1) for k in self.flat_state_keys], -1)
             tokens.append(self.state_in(state)[:, None] + self.kind[0])
         if self.entity_tokens is not None:
-            tokens.append(self.entity_tokens(nobs[ENV_STATE][:, -1].flatten(1), self.lang_in))
+            tokens.append(self.entity_tokens(nobs[ENV_STATE][:, -1].flatten(1), self.lang_in, lang, mask))
         if self.image_encoder is not None:
             cond = None
             if self.film_in is not None:  # the mean over the instruction's tokens of a learnt feature
