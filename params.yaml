@@ -87,6 +87,7 @@ policy:
     pretrained: null
   lr: 0.001
   weight_decay: 1.0e-06
+  steps_factor: 1.0
   mask_padding: false
   task_words: []
   film: false
@@ -273,6 +274,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -311,6 +313,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: true
     task_words: []
     film: false
@@ -355,6 +358,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -403,6 +407,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -451,6 +456,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false

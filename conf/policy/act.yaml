@@ -18,6 +18,7 @@ vision:                 # ACT attends to the feature map: keypoints and feature_
   pretrained: null
 lr: 5.0e-4              # short CPU runs; act_gpu: 1e-5 (the paper's)
 weight_decay: 1.0e-4
+steps_factor: 1.0        # trains round(steps_factor x train.steps) steps
 mask_padding: true      # ACT's choice: padded steps past the episode end are not learnt
 task_words: []
 film: false            # true: the task conditions the camera encoder (FiLM)

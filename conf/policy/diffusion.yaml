@@ -18,6 +18,7 @@ vision:
   pretrained: null
 lr: 1.0e-3              # short CPU runs; diffusion_gpu: 1e-4
 weight_decay: 1.0e-6
+steps_factor: 1.0        # trains round(steps_factor x train.steps) steps
 mask_padding: false
 task_words: []          # e.g. [red, green, blue, left, right]: a task-id control (no language)
 film: false            # true: the task conditions the camera encoder (FiLM)

@@ -18,6 +18,7 @@ vision:                 # feature-map cells become tokens; keypoints, feature_di
   pretrained: null
 lr: 5.0e-4
 weight_decay: 1.0e-4
+steps_factor: 1.0        # trains round(steps_factor x train.steps) steps
 mask_padding: false
 task_words: []
 film: false            # true: the task conditions the camera encoder (FiLM)

@@ -63,6 +63,7 @@ policy:
     pretrained: null
   lr: 0.001
   weight_decay: 1.0e-06
+  steps_factor: 1.0
   mask_padding: false
   task_words: []
   film: false
@@ -243,6 +244,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -281,6 +283,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: true
     task_words: []
     film: false
@@ -325,6 +328,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -373,6 +377,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -421,6 +426,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false

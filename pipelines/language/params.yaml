@@ -60,7 +60,7 @@ env:
   cube_size: 0.03
   cube_spacing: 0.065
   expert_speed: 1.0
-  environment_state: false
+  environment_state: true
   expert_roll_noise: 0.5
   expert_approach_noise: 0.0
 robot:
@@ -96,6 +96,7 @@ policy:
     pretrained: null
   lr: 0.001
   weight_decay: 1.0e-06
+  steps_factor: 1.0
   mask_padding: false
   task_words: []
   film: false
@@ -134,13 +135,13 @@ calibrate:
   min_range_ticks: 200
   sweep_seconds: 1.5
 record:
-  episodes: 90
+  episodes: 180
   seed: 0
   resume: false
   overwrite: false
   discard_failed: true
   max_attempts: 5
-  instructions_per_scene: 1
+  instructions_per_scene: 3
   realtime: false
   video_codec: h264
   max_file_mb: 0.5
@@ -204,11 +205,11 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
-  val_episodes: 0
+  val_episodes: 9
   val_every: 500
   val_batches: 8
 eval:
-  episodes: 30
+  episodes: 50
   seed: 100000
   workers: 2
   videos: 3
@@ -279,6 +280,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -317,6 +319,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: true
     task_words: []
     film: false
@@ -361,6 +364,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -387,7 +391,7 @@ policies:
     n_obs_steps: 2
     horizon: 32
     n_action_steps: 31
-    cameras: null
+    cameras: []
     normalization:
       STATE: min_max
       VISUAL: mean_std
@@ -409,6 +413,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -435,7 +440,7 @@ policies:
     n_obs_steps: 1
     horizon: 32
     n_action_steps: 31
-    cameras: null
+    cameras: []
     normalization:
       STATE: min_max
       VISUAL: mean_std
@@ -455,8 +460,9 @@ policies:
       resize: null
       crop: null
       pretrained: null
-    lr: 0.0005
+    lr: 0.001
     weight_decay: 0.0001
+    steps_factor: 2.0
     mask_padding: false
     task_words: []
     film: false
@@ -472,8 +478,8 @@ policies:
     n_expert_layers: 3
     image_grid: 4
     keypoint_tokens: false
-    entity_tokens: false
-    entity_grounding: false
+    entity_tokens: true
+    entity_grounding: true
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5
@@ -491,7 +497,7 @@ policies:
     n_obs_steps: 2
     horizon: 32
     n_action_steps: 31
-    cameras: null
+    cameras: []
     normalization:
       STATE: min_max
       VISUAL: mean_std
@@ -513,6 +519,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words:
     - red

@@ -75,6 +75,7 @@ policy:
     pretrained: null
   lr: 0.001
   weight_decay: 1.0e-06
+  steps_factor: 1.0
   mask_padding: false
   task_words: []
   film: false
@@ -258,6 +259,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -296,6 +298,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: true
     task_words: []
     film: false
@@ -340,6 +343,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -388,6 +392,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -436,6 +441,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -492,6 +498,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words:
     - reach

@@ -83,6 +83,7 @@ policy:
     pretrained: null
   lr: 0.001
   weight_decay: 1.0e-06
+  steps_factor: 1.0
   mask_padding: false
   task_words: []
   film: false
@@ -268,6 +269,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -306,6 +308,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: true
     task_words: []
     film: false
@@ -350,6 +353,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -398,6 +402,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -446,6 +451,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false

@@ -59,6 +59,8 @@ class PolicyConfig(Schema):
     vision: VisionConfig = param("camera encoder")
     lr: float = param("AdamW learning rate (train.lr overrides)")
     weight_decay: float = param("AdamW weight decay (train.weight_decay overrides)")
+    steps_factor: float = param("this policy trains round(steps_factor x train.steps) steps, so a pipeline can "
+                                "give one policy a longer budget and train.steps still scales them all", min=0.0)
     mask_padding: bool = param("true: steps past an episode's end are left out of the loss; false: learnt "
                                "(the last action repeated, so the policy holds still at the goal)")
     task_words: list[str] = param("a task-id control without language: the instruction enters as a multi-hot "
@@ -76,6 +78,8 @@ class PolicyConfig(Schema):
     reads_instruction: ClassVar[bool] = False
 
     def check(self) -> None:
+        if self.steps_factor <= 0:
+            raise Invalid("steps_factor", f"{self.steps_factor} must be > 0 (1: train.steps)")
         if self.task_words and not self.task_words_supported:
             raise Invalid("task_words", f"{self.name} does not read task words: set [] (or use bc, diffusion, flow)")
         if self.film and not (self.task_words or self.reads_instruction):

@@ -173,11 +173,17 @@ def fit(policy: PolicyConfig | Mapping, options: TrainConfig, dataset, *, featur
                     show_progress=show_progress, val_dataset=val_dataset)
 
 
+def policy_steps(steps: int, pcfg: PolicyConfig) -> int:
+    """train.steps scaled by the policy's steps_factor (at least one step)."""
+    return max(1, round(steps * pcfg.steps_factor))
+
+
 def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir, dataset_info, metrics_file,
          curve_file, show_progress, val_dataset) -> dict[str, Any]:
     from lightning.fabric import Fabric
 
     pcfg, out_dir = policy_config(policy), Path(out_dir)
+    options = dataclasses.replace(options, steps=policy_steps(options.steps, pcfg))
     _quiet_lightning()
     if options.threads:
         torch.set_num_threads(options.threads)

@@ -65,6 +65,11 @@ def test_language_pipeline_compares_vla_with_its_controls() -> None:
     assert words == [*params["env"]["objects"], *params["env"]["targets"]]
     assert params["policies"]["flow"]["task_words"] == [] and params["policies"]["flow_task_id"]["name"] == "flow"
     assert set(params["eval"]["ablations"]) == {"blank", "swap"}
+    # the three read the same observations (the arm's state and the objects' poses), so the
+    # comparison is of how each is told the task
+    assert params["env"]["environment_state"] is True
+    assert [params["policies"][p]["cameras"] for p in ("vla", "flow_task_id", "flow")] == [[], [], []]
+    assert params["policies"]["vla"]["entity_grounding"] and params["record"]["instructions_per_scene"] == 3
 
 
 # Code that cannot change what a stage computes: output formatting, tracking, errors, writer locks,

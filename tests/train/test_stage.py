@@ -85,3 +85,22 @@ def test_robo_train_streams_at_the_policys_resolution_and_the_policy_scales_live
     full = policy.predict_action_chunk(obs)
     policy.reset()
     assert torch.allclose(full, policy.predict_action_chunk({**obs, "observation.images.top": small}), atol=1e-6)
+
+
+def test_a_policys_steps_factor_scales_train_steps_and_zero_is_an_error(recorded, tmp_path):
+    """policy.steps_factor gives one policy of a pipeline a longer budget (the language preset's vla:
+    2 x train.steps); train.steps still scales it."""
+    project = tmp_path / "project"
+    shutil.copytree(ROOT / "conf", project / "conf")
+    shutil.copytree(recorded, project / "data" / "dataset")
+    small = ["policy=bc", "policy.cameras=[]", "train.batch_size=4", "train.log_every=1", "train.threads=1",
+             "tracking.enabled=false", "train.steps=3"]
+    done = robo("train", *small, "policy.steps_factor=2", cwd=project)
+    assert done.returncode == 0, done.stdout + done.stderr
+    ckpt = project / "data" / "checkpoints" / "bc"
+    assert json.loads((ckpt / "config.json").read_text())["step"] == 6
+    curve = (project / "reports" / "train" / "bc" / "loss.tsv").read_text().splitlines()
+    assert curve[-1].startswith("6\t")
+    done = robo("train", *small, "policy.steps_factor=0", cwd=project)
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    assert "steps_factor" in (done.stderr + done.stdout).strip().splitlines()[-1]
