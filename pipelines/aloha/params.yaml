@@ -444,6 +444,7 @@ policies:
     keypoint_tokens: false
     entity_tokens: false
     entity_grounding: false
+    instruction_tokens: true
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

@@ -72,6 +72,23 @@ def test_language_pipeline_compares_vla_with_its_controls() -> None:
     assert params["policies"]["vla"]["entity_grounding"] and params["record"]["instructions_per_scene"] == 3
 
 
+def test_the_camera_language_preset_is_the_language_one_from_the_cameras_without_the_poses(tmp_path: Path) -> None:
+    from robo.config.compose import write_params
+
+    poses = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
+    write_params(tmp_path / "params.yaml", ["+experiment=language_cameras_cpu"], ROOT)
+    cams = yaml.safe_load((tmp_path / "params.yaml").read_text())
+    assert cams["env"]["name"] == "pick_place_multi" and cams["env"]["environment_state"] is False
+    assert cams["pipeline"]["policies"] == poses["pipeline"]["policies"]
+    assert all(cams["policies"][p]["cameras"] is None for p in cams["pipeline"]["policies"])
+    assert not cams["policies"]["vla"]["entity_tokens"] and cams["policies"]["vla"]["steps_factor"] == 1
+    assert cams["paths"]["root"] == "pipelines/language_cameras/data"
+    # everything else as the poses preset: the same task, chunks and training budget
+    assert cams["env"]["instructions"] == poses["env"]["instructions"]
+    assert cams["train"]["steps"] == poses["train"]["steps"]
+    assert cams["policies"]["vla"]["horizon"] == poses["policies"]["vla"]["horizon"] == 32
+
+
 # Code that cannot change what a stage computes: output formatting, tracking, errors, writer locks,
 # finding the project, composing and checking the config (its values are DVC params already).
 NOT_RESULTS = {"robo/console.py", "robo/tracking.py", "robo/errors.py", "robo/project.py", "robo/registry.py",

@@ -134,3 +134,22 @@ def test_entity_tokens_with_a_backbone_is_a_config_error():
 
     with pytest.raises(ConfigError, match="entity_tokens.*set entity_tokens false with backbone.path"):
         tiny_policy("vla", cameras=[], entity_tokens=True, backbone={"path": "/nowhere"})
+
+
+def test_without_instruction_tokens_the_grounding_alone_tells_the_object():
+    """instruction_tokens: false keeps the instruction's tokens out of the prefix (the arm's state
+    token and the entity tokens only), and grounded vla still learns which object it is told."""
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, instruction_tokens=False)
+    policy = make_policy(cfg, FEATS, STATS)
+    obs = {"observation.state": torch.zeros(2, 1, 2), "observation.environment_state": torch.zeros(2, 1, 8)}
+    prefix, pad = policy.encode_prefix(obs, {"task": ["put the red cube on the left pad", ""]})
+    assert prefix.shape[1] == 1 + 4 and not pad.any()
+    told = nearest_told(60, entity_grounding=True, instruction_tokens=False)
+    assert told >= 0.6, told
+
+
+def test_no_instruction_tokens_without_grounding_is_a_config_error():
+    from robo.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="instruction_tokens.*nothing that reads the instruction"):
+        tiny_policy("vla", cameras=[], entity_tokens=True, instruction_tokens=False)

@@ -52,6 +52,9 @@ class VLAConfig(PolicyConfig):
                                 "instead of inside the state token")
     entity_grounding: bool = param("entity_tokens: each entity token also gets how well its name matches the "
                                    "instruction's words (the frozen encoder's best cosine per word of the name)")
+    instruction_tokens: bool = param("the instruction's tokens in the prefix; false (with entity_grounding): it "
+                                     "enters only through the entity tokens' grounding, so a phrasing changes "
+                                     "nothing but how well each name matches")
     dropout: float = param("transformer dropout", min=0.0)
     num_inference_steps: int = param("Euler steps from noise to the chunk", min=1)
     time_beta_alpha: float = param("training times tau = time_max * (1 - Beta(alpha, beta)): alpha", min=0.0)
@@ -76,6 +79,12 @@ class VLAConfig(PolicyConfig):
                           "with backbone.path")
         if self.entity_grounding and not self.entity_tokens:
             raise Invalid("entity_grounding", "grounds the entity tokens: set entity_tokens true too")
+        if not self.instruction_tokens and not (self.entity_grounding or self.film):
+            raise Invalid("instruction_tokens", "false leaves nothing that reads the instruction: set "
+                          "entity_grounding true (or film), or instruction_tokens true")
+        if not self.instruction_tokens and self.backbone.path is not None:
+            raise Invalid("instruction_tokens", "the backbone reads the instruction itself: set it true with "
+                          "backbone.path")
         if self.instruction_dropout >= 1:
             raise Invalid("instruction_dropout", "must be below 1 (some samples keep their instruction)")
         if self.dim_model % self.n_heads:

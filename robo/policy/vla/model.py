@@ -149,8 +149,9 @@ class VLAPolicy(Policy):
             tokens.append(torch.cat(cells, 1) + self.image_pos + self.kind[1])
         n_fixed = sum(t.shape[1] for t in tokens)
         pads.append(torch.zeros(b, n_fixed, dtype=torch.bool, device=ref.device))
-        tokens.append(self.lang_in(lang) + self.kind[2])
-        pads.append(~mask)
+        if self.config.instruction_tokens:
+            tokens.append(self.lang_in(lang) + self.kind[2])
+            pads.append(~mask)
         x, pad = torch.cat(tokens, 1), torch.cat(pads, 1)
         if self.prefix is not None:
             x = self.prefix(x, src_key_padding_mask=pad)
