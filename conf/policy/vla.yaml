@@ -36,6 +36,7 @@ image_grid: 4           # 4 x 4 tokens per camera
 keypoint_tokens: false  # true: + a spatial-softmax keypoint token per camera
 entity_tokens: false    # true: observation.environment_state as one token per object (its names: red.x -> red)
 entity_grounding: false # true: + how well each entity's name matches the instruction's words, per token
+grounding_contrast: false # true: + each entity's share among its kind (left vs right pad)
 instruction_tokens: true # false (with entity_grounding): the instruction enters through the grounding only
 dropout: 0.0
 num_inference_steps: 10

@@ -444,6 +444,7 @@ policies:
     keypoint_tokens: false
     entity_tokens: false
     entity_grounding: false
+    grounding_contrast: false
     instruction_tokens: true
     dropout: 0.0
     num_inference_steps: 10

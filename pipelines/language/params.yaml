@@ -480,6 +480,7 @@ policies:
     keypoint_tokens: false
     entity_tokens: true
     entity_grounding: true
+    grounding_contrast: false
     instruction_tokens: true
     dropout: 0.0
     num_inference_steps: 10

@@ -52,6 +52,9 @@ class VLAConfig(PolicyConfig):
                                 "instead of inside the state token")
     entity_grounding: bool = param("entity_tokens: each entity token also gets how well its name matches the "
                                    "instruction's words (the frozen encoder's best cosine per word of the name)")
+    grounding_contrast: bool = param("entity_grounding: also each entity's share, in a softmax over the entities "
+                                     "of its kind (names differing only in some words: left pad, right pad), "
+                                     "of how well those words match, so a shared word no longer blurs them")
     instruction_tokens: bool = param("the instruction's tokens in the prefix; false (with entity_grounding): it "
                                      "enters only through the entity tokens' grounding, so a phrasing changes "
                                      "nothing but how well each name matches")
@@ -79,6 +82,8 @@ class VLAConfig(PolicyConfig):
                           "with backbone.path")
         if self.entity_grounding and not self.entity_tokens:
             raise Invalid("entity_grounding", "grounds the entity tokens: set entity_tokens true too")
+        if self.grounding_contrast and not self.entity_grounding:
+            raise Invalid("grounding_contrast", "refines the entity grounding: set entity_grounding true too")
         if not self.instruction_tokens and not (self.entity_grounding or self.film):
             raise Invalid("instruction_tokens", "false leaves nothing that reads the instruction: set "
                           "entity_grounding true (or film), or instruction_tokens true")

@@ -64,11 +64,12 @@ class VLAPolicy(Policy):
         self.entity_tokens = None
         self.flat_state_keys = list(self.state_keys)  # what the state token reads
         if config.entity_tokens and config.state:
-            from robo.policy.vla.entities import EntityTokens, entity_layout, name_features, name_words
+            from robo.policy.vla.entities import EntityTokens, entity_layout, name_features, name_kinds, name_words
 
             layout = entity_layout(self.features.get(ENV_STATE) if ENV_STATE in self.state_keys else None)
             words = name_words(self.language, layout) if config.entity_grounding else None
-            self.entity_tokens = EntityTokens(layout, name_features(self.language, layout), d, words)
+            kinds = name_kinds(self.language, layout) if config.grounding_contrast else None
+            self.entity_tokens = EntityTokens(layout, name_features(self.language, layout), d, words, kinds)
             self.flat_state_keys.remove(ENV_STATE)
         flat = sum(int(math.prod(self.features[k]["shape"])) for k in self.flat_state_keys)
         self.state_in = nn.Linear(flat, d) if flat else None
