@@ -153,3 +153,82 @@ def test_no_instruction_tokens_without_grounding_is_a_config_error():
 
     with pytest.raises(ConfigError, match="instruction_tokens.*nothing that reads the instruction"):
         tiny_policy("vla", cameras=[], entity_tokens=True, instruction_tokens=False)
+
+
+PAD_NAMES = [f"{e}.{v}" for e in (*COLOURS, "left_pad", "right_pad") for v in "xy"]
+PAD_FEATS = {**FEATS, "observation.environment_state": {"dtype": "float32", "shape": [10], "names": PAD_NAMES}}
+PAD_STATS = {**STATS, "observation.environment_state": {"mean": [0.0] * 10, "std": [1.0] * 10,
+                                                        "min": [-1.0] * 10, "max": [1.0] * 10}}
+TOLD_PAD = ["put the red cube on the {} pad", "place the red block onto the {} target"]
+
+
+def nearest_pad_told(steps: int, **values) -> tuple[float, float]:
+    """Grounded vla without instruction tokens, trained `steps` steps to go to the pad the
+    instruction names (left or right; two phrasings). The share of fresh draws whose first action is
+    nearest the named pad: in the training phrasings, and in a held-out one."""
+    torch.manual_seed(0)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, instruction_tokens=False,
+                      **values)
+    t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
+
+    def draw(b, phrasings):
+        pos, named = torch.rand(b, 5, 2) * 2 - 1, torch.randint(0, 2, (b,))
+        return pos, named, [phrasings[i % len(phrasings)].format(("left", "right")[n]) for i, n in enumerate(named)]
+
+    def batch():
+        pos, named, tasks = draw(64, TOLD_PAD)
+        goal = pos[torch.arange(64), 3 + named]
+        return {"observation.state": torch.zeros(64, t, 2),
+                "observation.environment_state": pos.flatten(1)[:, None].expand(64, t, 10),
+                "action": goal[:, None].expand(64, h, 2).clone(),
+                "action_is_pad": torch.zeros(64, h, dtype=torch.bool), "task": tasks}
+
+    policy = fit(make_policy(cfg, PAD_FEATS, PAD_STATS), batch, steps).eval()
+    shares = []
+    for phrasings in (TOLD_PAD, ["the {} pad needs the red block"]):
+        pos, named, tasks = draw(200, phrasings)
+        obs = {"observation.state": torch.zeros(200, 2), "observation.environment_state": pos.flatten(1),
+               "task": tasks}
+        first = policy.predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0]
+        shares.append(float(((first[:, None] - pos[:, 3:]).norm(dim=2).argmin(1) == named).float().mean()))
+    return shares[0], shares[1]
+
+
+def test_contrast_tells_the_pads_apart_by_the_word_their_names_do_not_share():
+    from robo.policy.language import LanguageEncoder
+    from robo.policy.vla.entities import name_kinds, name_words
+
+    layout = [("red", [0]), ("green", [1]), ("blue", [2]), ("left_pad", [3]), ("right_pad", [4])]
+    language = LanguageEncoder("all-MiniLM-L6-v2")
+    distinct, same = name_kinds(language, layout)
+    # the colours are one kind, the pads another; "pad" is not scored
+    assert same.tolist() == [[i // 3 == j // 3 for j in range(5)] for i in range(5)]
+    assert distinct.sum(1).tolist() == [1] * 5
+    tokens = EntityTokens(layout, name_features(language, layout), 8, name_words(language, layout),
+                          (distinct, same))
+    cfg = yaml.safe_load((Path(__file__).resolve().parents[2] / "conf/env/pick_place_multi.yaml").read_text())
+    for template in cfg["instructions"] + cfg["heldout_instructions"]:
+        for cube in COLOURS:
+            for pad in ("left", "right"):
+                feats, mask = language([template.format(object=cube, target=pad)])
+                share = tokens.share(feats, mask)[0]
+                named_pad = 3 if pad == "left" else 4
+                assert share[COLOURS.index(cube)] > 0.95 and share[named_pad] > 0.75, (template, share)
+                assert torch.allclose(share[:3].sum(), torch.tensor(1.0)) and torch.allclose(share[3:].sum(),
+                                                                                             torch.tensor(1.0))
+    feats, mask = language([""])  # told nothing: uniform within each kind
+    assert torch.allclose(tokens.share(feats, mask)[0], torch.tensor([1 / 3] * 3 + [0.5] * 2))
+
+
+def test_contrast_learns_which_pad_it_is_told_where_the_mean_does_not():
+    """Without instruction tokens the pads' mean scores differ by half of left against right; the
+    contrast's share learns the pad at 60 steps, in a held-out phrasing too."""
+    plain, contrast = nearest_pad_told(60), nearest_pad_told(60, grounding_contrast=True)
+    assert min(contrast) >= 0.8 and min(contrast) >= max(plain) + 0.2, (plain, contrast)
+
+
+def test_contrast_without_grounding_is_a_config_error():
+    from robo.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="grounding_contrast.*set entity_grounding true too"):
+        tiny_policy("vla", cameras=[], entity_tokens=True, grounding_contrast=True)

@@ -64,13 +64,15 @@ def test_a_vla_checkpoint_from_before_guidance_loads_and_acts_the_same(tmp_path)
     policy = make_policy(tiny_policy("vla", cameras=[]), STATE, STATS)
     save_checkpoint(tmp_path / "c", policy, stats=STATS, fps=30, step=1)
     config = json.loads((tmp_path / "c" / "config.json").read_text())
-    for key in ("keypoint_tokens", "instruction_dropout", "guidance_scale", "entity_tokens", "entity_grounding"):
+    for key in ("keypoint_tokens", "instruction_dropout", "guidance_scale", "entity_tokens", "entity_grounding",
+                "instruction_tokens", "grounding_contrast"):
         del config["policy"][key]
     (tmp_path / "c" / "config.json").write_text(json.dumps(config))
     obs = {"observation.state": torch.zeros(1, 1), "task": ["go left"]}
     back = load_policy(tmp_path / "c")
     assert back.config.guidance_scale == 1.0 and back.config.instruction_dropout == 0.0
     assert not back.config.entity_tokens and not back.config.entity_grounding
+    assert back.config.instruction_tokens and not back.config.grounding_contrast
     g = torch.Generator
     assert torch.equal(back.predict_action_chunk(obs, g().manual_seed(0)),
                        policy.eval().predict_action_chunk(obs, g().manual_seed(0)))
