@@ -22,6 +22,8 @@ policies:
     cameras: null
     entity_tokens: false
     entity_grounding: false
+    grounding_contrast: false
+    instruction_tokens: true
     lr: 5.0e-4
     steps_factor: 1.0
   flow_task_id:

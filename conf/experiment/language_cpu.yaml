@@ -38,6 +38,8 @@ policies:
     vision: {channels: [16, 32, 64]}
     entity_tokens: true       # one token per cube and pad from its pose ...
     entity_grounding: true    # ... told how well its name matches the instruction's words
+    grounding_contrast: true  # ... and its share among its kind: left pad against right pad
+    instruction_tokens: false # the instruction reaches it through the grounding only (README)
     lr: 1.0e-3
     steps_factor: 2.0         # 6,000 steps: 68% placed at 3,000, 86% at 6,000 (README)
   flow_task_id:

@@ -480,8 +480,8 @@ policies:
     keypoint_tokens: false
     entity_tokens: true
     entity_grounding: true
-    grounding_contrast: false
-    instruction_tokens: true
+    grounding_contrast: true
+    instruction_tokens: false
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5

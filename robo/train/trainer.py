@@ -202,7 +202,9 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     if options.resume:
         state.restore(out_dir, options, world)
         if state.step >= options.steps:
-            raise RoboError(f"{out_dir} is already at step {state.step} >= train.steps={options.steps}: "
+            budget = (f"train.steps={options.steps}" if pcfg.steps_factor == 1 else
+                      f"{options.steps} steps (train.steps x policy.steps_factor={pcfg.steps_factor:g})")
+            raise RoboError(f"{out_dir} is already at step {state.step} >= {budget}: "
                             "raise train.steps to train further")
     elif rank == 0:
         ckpt.start_fresh(out_dir)

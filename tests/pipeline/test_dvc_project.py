@@ -70,6 +70,8 @@ def test_language_pipeline_compares_vla_with_its_controls() -> None:
     assert params["env"]["environment_state"] is True
     assert [params["policies"][p]["cameras"] for p in ("vla", "flow_task_id", "flow")] == [[], [], []]
     assert params["policies"]["vla"]["entity_grounding"] and params["record"]["instructions_per_scene"] == 3
+    # told the task through the grounding alone, left pad against right pad by their distinctive words
+    assert params["policies"]["vla"]["grounding_contrast"] and not params["policies"]["vla"]["instruction_tokens"]
 
 
 def test_the_camera_language_preset_is_the_language_one_from_the_cameras_without_the_poses(tmp_path: Path) -> None:
@@ -82,6 +84,7 @@ def test_the_camera_language_preset_is_the_language_one_from_the_cameras_without
     assert cams["pipeline"]["policies"] == poses["pipeline"]["policies"]
     assert all(cams["policies"][p]["cameras"] is None for p in cams["pipeline"]["policies"])
     assert not cams["policies"]["vla"]["entity_tokens"] and cams["policies"]["vla"]["steps_factor"] == 1
+    assert cams["policies"]["vla"]["instruction_tokens"] and not cams["policies"]["vla"]["grounding_contrast"]
     assert cams["paths"]["root"] == "pipelines/language_cameras/data"
     # everything else as the poses preset: the same task, chunks and training budget
     assert cams["env"]["instructions"] == poses["env"]["instructions"]
