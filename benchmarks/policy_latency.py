@@ -11,7 +11,7 @@ except that diffusion/flow use the U-Net widths of --down-dims (default [64, 128
 vla: conf/policy/vla.yaml, the instruction encoded once and cached (as serving does); its
 parameters are counted as trainable and frozen (the MiniLM encoder).
 --checkpoint times trained checkpoints instead (state-only ones: its state features at zero, told
---task), named by their folder.
+--task), named ckpt:<folder>.
 Goals: diffusion and flow <= 30 ms, act <= 10 ms, vla <= 40 ms (run with --threads 2). The
 machine is shared: compare medians.
 """
@@ -89,14 +89,15 @@ def main() -> None:
     for directory in args.checkpoint:
         from robo.train.checkpoint import load_policy
 
-        name = Path(directory).name
+        name = f"ckpt:{Path(directory).name}"  # apart from the conf/policy one of the same name
         policies[name] = load_policy(directory).eval()
         inputs[name] = checkpoint_obs(policies[name], directory, args.task)
     samples: dict[str, list[list[float]]] = {n: [] for n in policies}
     for _ in range(args.rounds):
         for name, policy in policies.items():
             samples[name].append(time_chunks(policy, args.repeats, inputs[name]))
-    print(f"{'policy':<10} {'params':>8} {'median':>9} {'best round':>11} {'p10':>8} {'p90':>8}  goal")
+    width = max([10, *(len(n) for n in policies)])
+    print(f"{'policy':<{width}} {'params':>8} {'median':>9} {'best round':>11} {'p10':>8} {'p90':>8}  goal")
     for name, rounds in samples.items():
         times = [t for r in rounds for t in r]
         median = statistics.median(times)
@@ -109,7 +110,8 @@ def main() -> None:
             print(f"{name}: {params:.2f}M trainable, {frozen:.2f}M frozen ({language.identity['encoder']})")
         goal = GOALS_MS.get(name if name in args.policies else getattr(policies[name].config, "name", name))
         verdict = "" if goal is None else f"<= {goal:.0f} ms {'ok' if median <= goal else 'MISSED'}"
-        print(f"{name:<10} {params:>7.2f}M {median:>7.2f}ms {best:>9.2f}ms {q[0]:>6.2f}ms {q[1]:>6.2f}ms  {verdict}")
+        print(f"{name:<{width}} {params:>7.2f}M {median:>7.2f}ms {best:>9.2f}ms {q[0]:>6.2f}ms {q[1]:>6.2f}ms  "
+              f"{verdict}")
 
 
 if __name__ == "__main__":

@@ -45,3 +45,16 @@ def test_a_camera_checkpoint_is_refused_in_one_line():
     policy = make_policy(tiny_policy("vla"), feats, stats)
     with pytest.raises(SystemExit, match="reads cameras.*times state-only checkpoints"):
         bench.checkpoint_obs(policy, "ck", "go")
+
+
+def test_the_script_prints_the_checkpoints_row_with_its_goal_and_parameters(tmp_path, monkeypatch, capsys):
+    bench = load_benchmark("policy_latency")
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True)
+    save_checkpoint(tmp_path / "vla", make_policy(cfg, FEATS, STATS), stats=STATS, fps=30, step=1)
+    monkeypatch.setattr("sys.argv", ["policy_latency.py", "--policies", "--checkpoint", str(tmp_path / "vla"),
+                                     "--repeats", "2", "--rounds", "1", "--task", "put the red cube on the left pad"])
+    bench.main()
+    out = capsys.readouterr().out
+    assert "ckpt:vla: " in out and "M trainable" in out and "M frozen (all-MiniLM-L6-v2)" in out
+    row = [line for line in out.splitlines() if line.startswith("ckpt:vla ")]
+    assert len(row) == 1 and "<= 40 ms" in row[0], out  # judged against vla's goal
