@@ -41,7 +41,7 @@ policies:
     grounding_contrast: true  # ... and its share among its kind: left pad against right pad
     instruction_tokens: false # the instruction reaches it through the grounding only (README)
     lr: 1.0e-3
-    steps_factor: 2.0         # 6,000 steps: 68% placed at 3,000, 86% at 6,000 (README)
+    steps_factor: 2.0         # 6,000 steps (3,000 placed 68%, 6,000 86% with the mean score; README)
   flow_task_id:
     horizon: 32
     n_action_steps: 31
