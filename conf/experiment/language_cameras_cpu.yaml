@@ -17,6 +17,7 @@ train:
   val_episodes: 0
 eval:
   episodes: 30
+  ablation_episodes: 10
 policies:
   vla:
     cameras: null

@@ -23,7 +23,7 @@ train:
   val_episodes: 9         # a validation loss on held-out demos (README)
 eval:
   episodes: 50            # even episodes: the dataset's phrasings, odd: held-out ones
-  ablation_episodes: 10   # x blank, swap
+  ablation_episodes: 50   # x blank, swap: the swap target (>= 90% followed) measured on 50 (README)
   camera_codec: true      # frames as training decoded them, for a policy given cameras (README)
 pipeline:
   policies: [vla, flow_task_id, flow]

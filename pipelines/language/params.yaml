@@ -222,7 +222,7 @@ eval:
   ablations:
   - blank
   - swap
-  ablation_episodes: 10
+  ablation_episodes: 50
   camera_codec: true
   overlay_demos: 40
   device: cpu

@@ -65,6 +65,8 @@ def test_language_pipeline_compares_vla_with_its_controls() -> None:
     assert words == [*params["env"]["objects"], *params["env"]["targets"]]
     assert params["policies"]["flow"]["task_words"] == [] and params["policies"]["flow_task_id"]["name"] == "flow"
     assert set(params["eval"]["ablations"]) == {"blank", "swap"}
+    # the swapped-instruction target (>= 90% followed) on as many episodes as the main figures
+    assert params["eval"]["ablation_episodes"] == params["eval"]["episodes"] == 50
     # the three read the same observations (the arm's state and the objects' poses), so the
     # comparison is of how each is told the task
     assert params["env"]["environment_state"] is True
