@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import re
 import subprocess
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -335,12 +336,18 @@ def log_params(params: Mapping[str, Any]) -> None:
         _logged(lambda batch=dict(items[i : i + 100]): mlflow.log_params(batch))
 
 
+def metric_name(key: str) -> str:
+    """A name MLflow's stores accept (alphanumerics, '_', '-', '.', ' ', ':', '/'): sync@300ms -> sync/300ms."""
+    return re.sub(r"[^A-Za-z0-9_\-. :/]", "_", key.replace("@", "/"))
+
+
 def log_metrics(metrics: Mapping[str, Any], step: int | None = None) -> None:
     if _run is None:
         return
     import mlflow
 
-    numeric = {k: float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    numeric = {metric_name(k): float(v) for k, v in metrics.items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numeric:
         _logged(lambda: mlflow.log_metrics(numeric, step=step))
 

@@ -200,8 +200,7 @@ def bench(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: 
     atomic.write_json(out / "metrics.json", table)
     atomic.write_text(out / "episodes.jsonl", "".join(__import__("json").dumps(r) + "\n" for r in rows))
     plot(table, out / "latency.png")
-    # MLflow names allow no '@': sync@300ms -> sync/300ms/idle_share
-    tracking.log_metrics({f"{name.replace('@', '/')}/{k}": v for name, row in table.items() for k, v in row.items()
+    tracking.log_metrics({f"{name}/{k}": v for name, row in table.items() for k, v in row.items()
                           if isinstance(v, float) and not math.isnan(v)})
     tracking.log_artifacts(out, "deploy")
     figures = {}

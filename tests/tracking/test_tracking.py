@@ -31,7 +31,7 @@ def test_stage_run_recorded_with_tags_params_and_metrics(project: Path, monkeypa
         seen["steps"] = view.train.steps
         tracking.log_metrics({"loss": 0.5}, step=1)
         tracking.log_metrics({"loss": 0.25}, step=2)
-        return {"answer": 42}
+        return {"answer": 42, "sync@300ms.idle_share": 0.5}  # deploy's figures: MLflow takes no '@'
 
     monkeypatch.setenv("ROBO_GROUP", "g-1")
     monkeypatch.setenv("DVC_STAGE", "probe@x")
@@ -46,7 +46,7 @@ def test_stage_run_recorded_with_tags_params_and_metrics(project: Path, monkeypa
     assert tags["robo.dvc_exp"] == "exp-abc" and tags["robo.group"] == "g-1"
     assert len(tags["robo.params_hash"]) == 16 and tags["robo.git_commit"]
     assert params["train.steps"] == "11" and "policy.name" not in params  # only declared nodes
-    assert metrics["answer"] == 42
+    assert metrics["answer"] == 42 and metrics["sync/300ms.idle_share"] == 0.5
     history = client.get_metric_history(run_.info.run_id, "loss")
     assert [m.value for m in sorted(history, key=lambda m: m.step)] == [0.5, 0.25]
     assert run_.info.status == "FINISHED"
