@@ -248,6 +248,40 @@ def view_command(
     console.print(f"wrote {out}\nopen {out.resolve().as_uri()}")
 
 
+@app.command("doctor")
+def doctor_command(
+    overrides: Optional[list[str]] = typer.Argument(None, help="The configured pipeline's overrides, e.g. "
+                                                    "env=metaworld tracking=server", show_default=False),
+    params: Optional[Path] = typer.Option(None, "--params", help="Check the pipeline of this composed file "
+                                          "(e.g. pipelines/pick_place/params.yaml) instead of conf/."),
+    as_json: bool = typer.Option(False, "--json", help="Print the checks as JSON."),
+) -> None:
+    """Print robo's, Python's and the key packages' versions against the lock, torch's build, MuJoCo's
+    rendering, and whether what the configured pipeline needs is there; paste it into a bug report.
+    Exits 1 when something it needs is missing, naming the command that fixes it."""
+    from robo.doctor import doctor, show
+
+    try:
+        try:
+            cfg = load_config(list(overrides or []), params.resolve() if params else None)
+        except RoboError as exc:
+            if overrides or params:
+                raise
+            cfg = None  # outside a project: the machine alone
+            error(f"{exc} (checking the machine only)")
+        checks = doctor(cfg)
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+        _fail(exc)
+    show(checks, as_json)
+    missing = [c for c in checks if c.status == "missing"]
+    for c in missing:
+        error(f"{c.item}: {c.value}; fix: {c.fix}")
+    if missing:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 
