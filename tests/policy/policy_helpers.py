@@ -35,6 +35,14 @@ STATE_1D = {"observation.state": {"dtype": "float32", "shape": [1]}, "action": {
 STATS_1D = {k: {"mean": [0.0], "std": [1.0], "min": [-1.0], "max": [1.0]} for k in STATE_1D}
 
 
+def mean_over(figure, seeds) -> dict[str, float]:
+    """Each quantity of `figure(seed)` (a dict of floats) averaged over the training seeds. Float results
+    differ between CPUs (ISA, reduction order): a test whose one-seed figure spreads near its bound
+    asserts on the mean (benchmarks/learning_spread.py prints the spreads)."""
+    runs = [figure(seed) for seed in seeds]
+    return {k: sum(r[k] for r in runs) / len(runs) for k in runs[0]}
+
+
 def fit(policy, make_batch, steps: int, lr: float = 2e-3):
     """`steps` AdamW steps of `policy` on the batches `make_batch()` draws; returns the policy."""
     opt = torch.optim.AdamW(policy.parameters(), lr=lr)
@@ -46,13 +54,13 @@ def fit(policy, make_batch, steps: int, lr: float = 2e-3):
     return policy
 
 
-def train_left_right(name: str, steps: int, **values):
+def train_left_right(name: str, steps: int, seed: int = 0, **values):
     """Policy `name` (tiny, no cameras) trained `steps` steps of 64 on the go left / go right task."""
     from robo_testing import tiny_policy
 
     from robo.policy import make_policy
 
-    torch.manual_seed(0)
+    torch.manual_seed(seed)
     cfg = tiny_policy(name, cameras=[], **values)
     policy = make_policy(cfg, STATE_1D, STATS_1D)
     opt = torch.optim.AdamW(policy.parameters(), lr=2e-3)

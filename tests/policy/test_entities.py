@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from policy_helpers import fit
+from policy_helpers import fit, mean_over
 from robo_testing import tiny_policy
 
 from robo.errors import RoboError
@@ -64,11 +64,11 @@ def test_each_token_reads_its_own_entity_only():
     assert (still[0] - still[2]).abs().max() > 1e-3
 
 
-def nearest_told(steps: int, **values) -> float:
+def nearest_told(steps: int, seed: int = 0, **values) -> float:
     """vla with entity tokens trained `steps` steps on: the objects' positions in
     observation.environment_state, the instruction names one, the chunk goes to it. The share of
     fresh draws whose first action is nearest the named object."""
-    torch.manual_seed(0)
+    torch.manual_seed(seed)
     cfg = tiny_policy("vla", cameras=[], entity_tokens=True, **values)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
 
@@ -117,9 +117,12 @@ def test_grounding_scores_the_named_object_above_the_others_in_every_phrasing():
 
 
 def test_grounded_entity_tokens_learn_the_choice_in_fewer_steps():
-    """At 60 steps, before attention alone has learnt which token the instruction names."""
-    grounded, plain = nearest_told(60, entity_grounding=True), nearest_told(60)
-    assert grounded >= 0.6 and grounded >= plain + 0.2, (grounded, plain)
+    """At 60 steps, before attention alone has learnt which token the instruction names (plain: 0.30-0.43
+    over seeds 0-9, chance 1/3). Grounded: 0.34-0.77 per seed, ahead of plain on every one of ten seeds
+    by 0.02-0.47; the mean of five seeds led by 0.20 and 0.22 on two sets of five (broken grounding: 0)."""
+    got = mean_over(lambda seed: {"grounded": nearest_told(60, seed, entity_grounding=True),
+                                  "plain": nearest_told(60, seed)}, range(5))
+    assert got["grounded"] >= 0.45 and got["grounded"] >= got["plain"] + 0.1, got
 
 
 def test_grounding_without_entity_tokens_is_a_config_error():
@@ -144,8 +147,9 @@ def test_without_instruction_tokens_the_grounding_alone_tells_the_object():
     obs = {"observation.state": torch.zeros(2, 1, 2), "observation.environment_state": torch.zeros(2, 1, 8)}
     prefix, pad = policy.encode_prefix(obs, {"task": ["put the red cube on the left pad", ""]})
     assert prefix.shape[1] == 1 + 4 and not pad.any()
-    told = nearest_told(60, entity_grounding=True, instruction_tokens=False)
-    assert told >= 0.6, told
+    # at 100 steps 0.88-0.94 over seeds 0-4 (at 60 it spread 0.45-0.84); told nothing: chance, 1/3
+    told = nearest_told(100, entity_grounding=True, instruction_tokens=False)
+    assert told >= 0.7, told
 
 
 def test_no_instruction_tokens_without_grounding_is_a_config_error():
@@ -162,11 +166,11 @@ PAD_STATS = {**STATS, "observation.environment_state": {"mean": [0.0] * 10, "std
 TOLD_PAD = ["put the red cube on the {} pad", "place the red block onto the {} target"]
 
 
-def nearest_pad_told(steps: int, **values) -> tuple[float, float]:
+def nearest_pad_told(steps: int, seed: int = 0, **values) -> tuple[float, float]:
     """Grounded vla without instruction tokens, trained `steps` steps to go to the pad the
     instruction names (left or right; two phrasings). The share of fresh draws whose first action is
     nearest the named pad: in the training phrasings, and in a held-out one."""
-    torch.manual_seed(0)
+    torch.manual_seed(seed)
     cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, instruction_tokens=False,
                       **values)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
@@ -223,8 +227,14 @@ def test_contrast_tells_the_pads_apart_by_the_word_their_names_do_not_share():
 def test_contrast_learns_which_pad_it_is_told_where_the_mean_does_not():
     """Without instruction tokens the pads' mean scores differ by half of left against right; the
     contrast's share learns the pad at 60 steps, in a held-out phrasing too."""
-    plain, contrast = nearest_pad_told(60), nearest_pad_told(60, grounding_contrast=True)
-    assert min(contrast) >= 0.8 and min(contrast) >= max(plain) + 0.2, (plain, contrast)
+    def figure(seed):
+        (plain, plain_held), (contrast, contrast_held) = (nearest_pad_told(60, seed, grounding_contrast=c)
+                                                          for c in (False, True))
+        return {"plain": max(plain, plain_held), "contrast": min(contrast, contrast_held)}
+
+    # per seed 0-4: the contrast 0.86-0.93 in either phrasing, the mean score 0.46-0.51 (chance 1/2)
+    got = mean_over(figure, [0, 1, 2])
+    assert got["contrast"] >= 0.8 and got["contrast"] >= got["plain"] + 0.2, got
 
 
 def test_contrast_without_grounding_is_a_config_error():

@@ -31,8 +31,8 @@ def tasks(named: torch.Tensor) -> list[str]:
     return [f"go to the {COLOURS[int(i)]} square" for i in named]
 
 
-def train(name: str, steps: int, **values):
-    torch.manual_seed(0)
+def train(name: str, steps: int, seed: int = 0, **values):
+    torch.manual_seed(seed)
     size = {"down_dims": [32, 64], "time_embed_dim": 32} if name == "flow" else {}
     cfg = tiny_policy(name, cameras=None, film=True, **size, **values)
     policy = make_policy(cfg, FEATS, STATS)
@@ -72,18 +72,28 @@ def test_film_starts_as_the_unconditioned_encoder_then_reads_the_task():
         film(x)
 
 
-@pytest.mark.parametrize(("name", "values"), [("bc", {"task_words": COLOURS}), ("vla", {})])
-def test_a_film_policy_goes_to_the_square_its_instruction_names(name, values):
-    policy = train(name, 400, **values)
+FILM_VALUES = {"bc": {"task_words": COLOURS}, "vla": {}}
+
+
+def film_errors(name: str, seed: int = 0) -> dict[str, float]:
+    """`name` with FiLM trained 400 steps on the two squares: over both colours, the largest mean error
+    to the named square and the smallest mean distance to the other one."""
+    policy = train(name, 400, seed, **FILM_VALUES[name])
     xs = torch.stack(torch.meshgrid(torch.linspace(0.05, 0.95, 6), torch.linspace(0.05, 0.95, 6),
                                     indexing="ij"), -1).reshape(-1, 2)
     xs = xs[(xs[:, 0] - xs[:, 1]).abs() > 0.3]  # the two squares apart
+    errs, others = [], []
     for i in range(2):
-        named = torch.full((len(xs),), i)
-        got = predict(policy, xs, named)
-        err = (got - (2 * xs[:, i] - 1)).abs().mean().item()
-        other = (got - (2 * xs[:, 1 - i] - 1)).abs().mean().item()
-        assert err < 0.2 and other > 2 * err, (name, COLOURS[i], err, other)
+        got = predict(policy, xs, torch.full((len(xs),), i))
+        errs.append((got - (2 * xs[:, i] - 1)).abs().mean().item())
+        others.append((got - (2 * xs[:, 1 - i] - 1)).abs().mean().item())
+    return {"err": max(errs), "other": min(others)}
+
+
+@pytest.mark.parametrize("name", list(FILM_VALUES))
+def test_a_film_policy_goes_to_the_square_its_instruction_names(name):
+    got = film_errors(name)
+    assert got["err"] < 0.2 and got["other"] > 2 * got["err"], (name, got)
 
 
 def test_film_needs_a_task_input():

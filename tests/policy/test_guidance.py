@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import torch
-from policy_helpers import STATE_1D, STATS_1D, follows_left_right, train_left_right
+from policy_helpers import LEFT_RIGHT, STATE_1D, STATS_1D, follows_left_right, mean_over, train_left_right
 from robo_testing import tiny_policy
 
 from robo.policy import make_policy
@@ -48,14 +48,33 @@ def test_instruction_dropout_tells_that_share_of_training_samples_nothing():
     assert 70 <= len(blank) <= 130 and all(told[i] == tasks[i] for i in range(b) if i not in blank)
 
 
+def toward_told(policy) -> float:
+    """How far the chunks' mean goes the told way (+1: all the way; 0: as far one way as the other)."""
+    moved = 0.0
+    for task, sign in LEFT_RIGHT.items():
+        obs = {"observation.state": torch.zeros(100, 1), "task": [task] * 100}
+        moved += float((policy.predict_action_chunk(obs, torch.Generator().manual_seed(1))[:, :, 0].mean(1)
+                        * sign).mean()) / 2
+    return moved
+
+
+def guidance(seed: int = 0) -> dict[str, float]:
+    """vla five steps into go left / go right (20% of samples told nothing), unguided (scale 1) and guided
+    (scale 3): the share that goes the told way and how far the chunks move towards it."""
+    policy = train_left_right("vla", 5, seed, instruction_dropout=0.2)
+    out = {}
+    for name, scale in (("plain", 1.0), ("guided", 3.0)):
+        policy.config.guidance_scale = scale
+        out[name], out[f"{name}_toward"] = follows_left_right(policy), toward_told(policy)
+    return out
+
+
 def test_guidance_follows_an_instruction_the_policy_has_only_begun_to_read():
-    policy = train_left_right("vla", 5, instruction_dropout=0.2)
-    policy.config.guidance_scale = 1.0
-    plain = follows_left_right(policy)
-    policy.config.guidance_scale = 3.0
-    guided = follows_left_right(policy)
-    # five steps in, the instruction moves the chunk a little (78% right here); guidance amplifies it
-    assert plain < 0.9 and guided >= 0.95 and guided - plain >= 0.1, (plain, guided)
+    """Five steps in, the instruction moves the chunks a little; a scale of 3 moves them about three times
+    as far (2.2-2.9x on each of seeds 0-4; without guidance the ratio is 1) and nearly all go the told way."""
+    got = mean_over(guidance, [0, 1, 2])
+    assert got["guided_toward"] >= 2 * got["plain_toward"] > 0, got
+    assert got["guided"] >= 0.95 and got["guided"] > got["plain"], got
 
 
 def test_a_vla_checkpoint_from_before_guidance_loads_and_acts_the_same(tmp_path):

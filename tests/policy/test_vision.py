@@ -32,8 +32,8 @@ def batch(cfg, x: torch.Tensor) -> dict:
             "action_is_pad": torch.zeros(b, h, dtype=torch.bool)}
 
 
-def train(name: str, cameras, steps: int):
-    torch.manual_seed(0)
+def train(name: str, cameras, steps: int, seed: int = 0):
+    torch.manual_seed(seed)
     cfg = tiny_policy(name, cameras=cameras, **({"down_dims": [32, 64], "time_embed_dim": 32} if name in
                                                  ("diffusion", "flow") else {}))
     policy = make_policy(cfg, FEATS, STATS)
@@ -52,19 +52,25 @@ def predict(policy, x: torch.Tensor, blank: bool = False) -> torch.Tensor:
     return policy.predict_action_chunk(obs, torch.Generator().manual_seed(0))[:, 0, 0]
 
 
-@pytest.mark.parametrize("name", ["bc", "act", "diffusion", "flow"])
-def test_the_policy_reads_its_camera(name):
-    _, policy = train(name, None, 300)
+def camera(name: str, seed: int = 0) -> dict[str, float]:
+    """`name` trained 300 steps with the camera and without: the mean error with it (`err`), without it
+    (`blind_err`), and how far blanking the image moves the prediction (`moved`)."""
+    _, policy = train(name, None, 300, seed)
     x = torch.linspace(0.05, 0.95, 24)
     err = (predict(policy, x) - (2 * x - 1)).abs().mean().item()
-    assert err < 0.2, f"{name}: mean error {err:.3f} with the camera"
-    # the same actions without any image: at best the mean, an error around 0.45
-    _, blind = train(name, [], 300)
+    _, blind = train(name, [], 300, seed)
     blind_err = (predict(blind, x) - (2 * x - 1)).abs().mean().item()
-    assert blind_err > 0.35 and blind_err > 2 * err, (name, err, blind_err)
-    # blanking the camera moves the prediction
     moved = (predict(policy, x) - predict(policy, x, blank=True)).abs().mean().item()
-    assert moved > 0.2, (name, moved)
+    return {"err": err, "blind_err": blind_err, "moved": moved}
+
+
+@pytest.mark.parametrize("name", ["bc", "act", "diffusion", "flow"])
+def test_the_policy_reads_its_camera(name):
+    got = camera(name)
+    assert got["err"] < 0.2, (name, got)
+    # the same actions without any image: at best the mean, an error around 0.45
+    assert got["blind_err"] > 0.35 and got["blind_err"] > 2 * got["err"], (name, got)
+    assert got["moved"] > 0.2, (name, got)  # blanking the camera moves the prediction
 
 
 def test_act_tells_its_cameras_apart():
