@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
 
 
 @pytest.fixture(autouse=True)
 def one_thread():
-    torch.set_num_threads(1)  # the machine is shared; small nets gain nothing from threads
+    # the machine is shared and small nets gain nothing from threads; ROBO_TEST_THREADS=2 runs the
+    # learning tests on two, to check their figures do not hinge on the thread count
+    torch.set_num_threads(int(os.environ.get("ROBO_TEST_THREADS", "1")))
