@@ -20,7 +20,7 @@ policies=$(python -c 'import yaml; print(",".join(yaml.safe_load(open("params.ya
 robo compose "${tiny[@]}" "pipeline.deployed=[$policies]"
 git -c user.name=ci -c user.email=ci@localhost commit -qam "tiny settings"
 start=$(date +%s)
-dvc repro -q
+dvc repro > repro.log 2>&1 || { tail -n 40 repro.log; echo "tiny_pipeline: dvc repro FAILED with $venv" >&2; exit 1; }
 # each policy trained, evaluated, deployed and in the report
 python - "$policies" <<'PY'
 import json, sys

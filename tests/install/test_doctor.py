@@ -31,11 +31,11 @@ def test_this_environment_is_the_lock_and_the_default_pipeline_has_what_it_needs
     for name in ("torch", "mujoco", "numpy", "tokenizers", "dvc", "mlflow", "hydra-core", "websockets"):
         assert got[name]["status"] == "ok", got[name]  # installed from requirements/: the same versions
     import mujoco
-    import torch
 
     assert got["mujoco"]["value"] == mujoco.__version__
-    assert got["torch build"]["value"].startswith("CPU") and f"{torch.get_num_threads()} threads" in \
-        got["torch build"]["value"]
+    threads = subprocess.run([sys.executable, "-c", "import torch; print(torch.get_num_threads())"],
+                             capture_output=True, text=True).stdout.strip()  # a fresh process's (xdist sets 1)
+    assert got["torch build"]["value"].startswith(f"CPU; {threads} threads, kernels "), got["torch build"]
     assert got["MuJoCo rendering"]["status"] == "ok" and "renders" in got["MuJoCo rendering"]["value"]
     assert got["language encoder all-MiniLM-L6-v2 (the pipeline's)"]["status"] == "ok"
     assert "GiB under" in got["free disk"]["value"]
