@@ -10,7 +10,7 @@ pip's requirements format, which `scripts/setup.sh` installs with `pip --require
 
     torch-cpu.txt        the CPU build of PyTorch (TORCH_SPEC in setup.sh installs another build instead)
     runtime.txt          robo[vla]: what the main job needs (scripts/setup.sh)
-    dev.txt              robo[vla,dev,slurm,hdf5]: the tests' set (scripts/setup.sh dev), a superset of runtime.txt
+    dev.txt              robo[vla,dev,docs,slurm,hdf5]: the tests' set (scripts/setup.sh dev), a superset of runtime.txt
     openpi-client.txt, tokenizers-1.txt
                          for the tests (setup.sh dev), each without its declared dependencies
     aloha.txt, metaworld.txt
@@ -43,7 +43,7 @@ EXCLUDED = ["sentence-transformers"]
 # its protocol module needs; tokenizers 1.x beside the locked 0.x, for the test that the instruction
 # encoder gives the same tokens through both APIs
 TEST_TOOLS = {"openpi-client": "openpi-client==0.1.2", "tokenizers-1": "tokenizers==1.0.0"}
-SETS = {"runtime": ["vla"], "dev": ["vla", "dev", "slurm", "hdf5"]}
+SETS = {"runtime": ["vla"], "dev": ["vla", "dev", "docs", "slurm", "hdf5"]}
 OVERLAYS = ("aloha", "metaworld")
 
 ROOT = Path(__file__).resolve().parent.parent
