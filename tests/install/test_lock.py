@@ -32,7 +32,8 @@ def declared(*extras: str) -> list[Requirement]:
     return [Requirement(s) for s in specs]
 
 
-@pytest.mark.parametrize(("lock", "extras"), [("runtime.txt", ["vla"]), ("dev.txt", ["vla", "dev", "docs", "slurm", "hdf5"])])
+@pytest.mark.parametrize(("lock", "extras"), [("runtime.txt", ["vla"]),
+                                              ("dev.txt", ["vla", "dev", "docs", "slurm", "hdf5"])])
 def test_the_lock_pins_every_declared_dependency_inside_its_range(lock, extras):
     locked = pins("torch-cpu.txt") | pins(lock)
     for req in declared(*extras):
