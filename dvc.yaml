@@ -160,6 +160,9 @@ stages:
       # robo view's page per policy (its metrics, overlay, rollout videos linked in place)
       - ${paths.report}/view:
           cache: false
+      # the commit, date and machine of the run (the docs' results pages name them)
+      - ${paths.report}/run.json:
+          cache: false
     metrics:
       - ${paths.report}/metrics.json:
           cache: false

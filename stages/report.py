@@ -2,7 +2,8 @@
 
 Collects the eval metrics of each policy of pipeline.policies into a markdown table (policy,
 success with its 95% interval, collisions, latency), a JSON metrics file for `dvc metrics show`,
-a bar chart PNG and, in view/, `robo view`'s page of each policy's evaluation (linked from the table).
+a bar chart PNG, in view/, `robo view`'s page of each policy's evaluation (linked from the table), and
+run.json: the commit, date and machine of the run.
 """
 
 from robo.eval.config import ReportConfig
@@ -20,7 +21,10 @@ stage = Stage(
 
 @stage.run
 def run(cfg) -> dict:
+    from robo import provenance
     from robo.config import typed
     from robo.eval.report import report
+    from robo.project import find_root
 
-    return report(cfg.paths.evaluations, list(cfg.pipeline.policies), cfg.paths.report, typed(cfg.report))
+    return report(cfg.paths.evaluations, list(cfg.pipeline.policies), cfg.paths.report, typed(cfg.report),
+                  run=provenance.record(find_root()))

@@ -141,6 +141,8 @@ stages:
         cache: false
     - ../../${paths.report}/view:
         cache: false
+    - ../../${paths.report}/run.json:
+        cache: false
     params:
     - pipeline
     - report

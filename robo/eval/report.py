@@ -94,8 +94,10 @@ def eval_pages(evaluations: Path, policies: list[str], folder: Path) -> list[str
     return list(policies)
 
 
-def report(evaluations: str | Path, policies: list[str], out: str | Path, options: ReportConfig) -> dict[str, Any]:
-    """`robo report`: the eval metrics of `policies` (folders under `evaluations`) side by side in `out`."""
+def report(evaluations: str | Path, policies: list[str], out: str | Path, options: ReportConfig,
+           run: dict[str, Any] | None = None) -> dict[str, Any]:
+    """`robo report`: the eval metrics of `policies` (folders under `evaluations`) side by side in `out`;
+    `run` (robo.provenance.record: commit, date, machine) goes to out/run.json."""
     root, out = Path(evaluations), Path(out)
     rows = []
     for policy in policies:
@@ -118,5 +120,7 @@ def report(evaluations: str | Path, policies: list[str], out: str | Path, option
     from robo.eval.plots import success_bars
 
     success_bars(out / "success.png", rows)
+    if run is not None:
+        atomic.write_json(out / "run.json", run)
     tracking.log_artifacts(out, "report")
     return {f"{r['policy']}.success_rate": r["success_rate"] for r in rows}

@@ -101,3 +101,19 @@ def test_report_shows_instruction_columns_and_families(tmp_path: Path) -> None:
     assert "| vla | 50% | 10%–90% | – | 9 | 3.0 ms | 100% | 90% |" in table
     assert "| flow | 50% | 10%–90% | – | 9 | 3.0 ms | – | – |" in table
     assert "| vla | 100% (100%) |" in table and "| flow | – |" in table
+
+
+def test_the_run_record_names_the_commit_and_ignores_the_pipelines_own_outputs(tmp_path: Path) -> None:
+    """run.json's commit is -dirty when code or config changed, not when a run rewrote reports/ or dvc.lock."""
+    from robo_testing import clone_project, git
+
+    from robo import provenance
+
+    repo = clone_project(tmp_path / "repo")
+    head = git(repo, "rev-parse", "HEAD").stdout.strip()
+    (repo / "reports" / "report" / "report.md").write_text("rewritten by a run\n")
+    (repo / "dvc.lock").write_text("rewritten by a run\n")
+    run = provenance.record(repo)
+    assert run["commit"] == head and run["machine"]["cores"] >= 1 and run["versions"]["torch"]
+    (repo / "conf" / "train" / "default.yaml").write_text("steps: 1\n")
+    assert provenance.record(repo)["commit"] == head + "-dirty"

@@ -81,6 +81,9 @@ def test_every_stage_writes_its_outputs(repo: Path) -> None:
     for policy in POLICIES:
         assert f"| {policy} |" in table
     assert (repo / paths["report"] / "success.png").is_file()
+    run = json.loads((repo / paths["report"] / "run.json").read_text())  # the results pages name it
+    assert run["commit"] == git(repo, "rev-parse", "HEAD").stdout.strip()
+    assert run["machine"]["cores"] >= 1 and run["versions"]["torch"] and run["date"].startswith("20")
     for policy, modes in [("diffusion", ("sync", "async", "async_rtc")), ("bc", ("sync", "async"))]:
         deployment = repo / paths["deployments"] / policy  # bc has no real-time chunking: skipped
         table = json.loads((deployment / "metrics.json").read_text())
@@ -121,16 +124,10 @@ def test_lineage_links_an_evaluation_to_its_checkpoint_and_dataset(repo: Path) -
 def _rendered_plots(page: Path, profile: Path) -> int:
     """Non-empty canvases vega drew in `page`, opened by headless Chromium with every network request sent to
     a closed port (only file:// loads)."""
-    import shutil
+    from browser import OFFLINE, chromium
 
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        pytest.fail("chromium not found: scripts/setup.sh dev installs it (Debian: apt-get install chromium)")
-    out = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                          f"--user-data-dir={profile}", "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
-                          "--virtual-time-budget=15000", "--dump-dom", page.as_uri()],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run([chromium(), *OFFLINE, f"--user-data-dir={profile}", "--virtual-time-budget=15000",
+                          "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=120)
     return len(re.findall(r'<canvas width="[1-9]\d*" height="[1-9]\d*" class="marks"', out.stdout))
 
 
@@ -196,11 +193,11 @@ def test_second_repro_does_nothing_and_eval_param_reruns_only_eval(repo: Path) -
 
 
 def readme_sweep() -> list[list[str]]:
-    """The dvc commands of the README's "Sweeping the whole pipeline" block, as argument lists."""
+    """The dvc commands of the docs' "The whole pipeline as DVC experiments" block, as argument lists."""
     import shlex
 
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    block = text.split("### Sweeping the whole pipeline with DVC experiments", 1)[1].split("\n\n", 3)[2]
+    text = (Path(__file__).resolve().parents[2] / "docs" / "concepts" / "configuration.md").read_text()
+    block = text.split("### The whole pipeline as DVC experiments", 1)[1].split("\n\n", 3)[2]
     lines = block.replace("\\\n", " ").splitlines()
     return [shlex.split(line, comments=True) for line in lines if line.strip().startswith("dvc ")]
 
