@@ -248,6 +248,36 @@ def view_command(
     console.print(f"wrote {out}\nopen {out.resolve().as_uri()}")
 
 
+@app.command("docs")
+def docs_command(
+    check: bool = typer.Option(False, "--check", help="Exit non-zero when a generated page is stale or a quoted "
+                               "figure disagrees with its source."),
+) -> None:
+    """Write the docs site's generated pages: each stage's and option's parameter reference (the source
+    of `robo <stage> --help`) under docs/reference/, each pipeline's committed results under docs/results/.
+    --check also checks each figure the README and docs quote against its file (docs/quoted.yaml)."""
+    from robo import site
+    from robo.project import find_root
+
+    try:
+        root = find_root()
+        pages = site.generate(root)
+        if check:
+            if changed := site.stale(root, pages):
+                raise RoboError(f"{changed[0]} is stale ({len(changed)} generated file(s) differ): run `robo docs` "
+                                "and commit docs/")
+            if problems := site.quoted_figures(root):
+                raise RoboError(f"{problems[0]} ({len(problems)} quoted-figure problem(s))")
+            console.print(f"docs: {len(pages)} generated files up to date; every quoted figure matches its source")
+            return
+        changed = site.write(root, pages)
+    except (typer.Exit, typer.Abort):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes one line and an exit code
+        _fail(exc)
+    console.print(f"docs: {len(changed)} of {len(pages)} generated files written")
+
+
 @app.command("doctor")
 def doctor_command(
     overrides: Optional[list[str]] = typer.Argument(None, help="The configured pipeline's overrides, e.g. "
