@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import re
 import shutil
-import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote
 
 import pytest
+from browser import OFFLINE, DevTools, chromium
 from robo_testing import copy_project, preset, robo
 
 FRAMES = [20, 26, 32]  # per episode: each episode's span in the shared MP4 differs
@@ -76,59 +76,6 @@ DONE = """(() => {
 })()"""
 
 
-class DevTools:
-    """Chromium's DevTools protocol over --remote-debugging-pipe (fds 3 and 4, NUL-framed JSON)."""
-
-    def __init__(self, chromium: str, flags: list[str]) -> None:
-        import os
-
-        to_browser, self._write = os.pipe()
-        self._read, from_browser = os.pipe()
-
-        def fds() -> None:  # in the child, before exec: the protocol's two fds
-            os.dup2(to_browser, 3)
-            os.dup2(from_browser, 4)
-
-        self.proc = subprocess.Popen([chromium, *flags, "--remote-debugging-pipe", "about:blank"], pass_fds=(3, 4),
-                                     preexec_fn=fds, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        os.close(to_browser)
-        os.close(from_browser)
-        self.ids, self.buffer, self.session = 0, b"", None
-
-    def send(self, method: str, **params):
-        import os
-
-        self.ids += 1
-        message = {"id": self.ids, "method": method, "params": params}
-        if self.session:
-            message["sessionId"] = self.session
-        os.write(self._write, json.dumps(message).encode() + b"\0")
-        while True:  # events come in between: skip them
-            while b"\0" not in self.buffer:
-                chunk = os.read(self._read, 1 << 16)
-                assert chunk, f"chromium exited: {self.proc.stderr.read().decode()[-2000:]}"
-                self.buffer += chunk
-            raw, self.buffer = self.buffer.split(b"\0", 1)
-            reply = json.loads(raw)
-            if reply.get("id") == self.ids:
-                assert "error" not in reply, reply
-                return reply["result"]
-
-    def close(self) -> None:
-        import os
-
-        try:
-            self.session = None
-            self.send("Browser.close")
-            self.proc.wait(20)
-        finally:
-            if self.proc.poll() is None:  # it did not close: never leave a browser behind
-                self.proc.kill()
-                self.proc.wait()
-            os.close(self._write)
-            os.close(self._read)
-
-
 def browse(page: Path, profile: Path, probe: bool = False, timeout: float = 60, then: str | None = None) -> Tags:
     """The DOM of `page` once headless Chromium has decoded its videos and drawn its plots (real
     time, not virtual time: media decode runs beside it); every network request goes to a closed
@@ -136,18 +83,12 @@ def browse(page: Path, profile: Path, probe: bool = False, timeout: float = 60, 
     a script run after that, its (awaited) value in the result's `value`."""
     import time
 
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        pytest.fail("chromium not found: scripts/setup.sh dev installs it (Debian: apt-get install chromium)")
     if probe:
         copy = page.with_name(f"probe-{page.name}")  # beside it: the page's relative links still hold
         copy.write_text(page.read_text().replace("</body>", PROBE + "</body>"))
         page = copy
-    browser = DevTools(chromium, ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                                  f"--user-data-dir={profile}", "--proxy-server=127.0.0.1:9",
-                                  "--proxy-bypass-list=<-loopback>", "--allow-file-access-from-files",
-                                  "--window-size=1280,4000"])  # every video in sight: none waits for a scroll
+    browser = DevTools(chromium(), [*OFFLINE, f"--user-data-dir={profile}",
+                                    "--window-size=1280,4000"])  # every video in sight: none waits for a scroll
     try:
         target = browser.send("Target.createTarget", url="about:blank")["targetId"]
         browser.session = browser.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
