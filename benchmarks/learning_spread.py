@@ -66,6 +66,32 @@ def figures(scratch: Path) -> dict:
     return out
 
 
+# what each test asserts on the figure (the tests hold the assertions; this is their summary)
+BOUNDS = {
+    "bimodal/bc": "max_abs < 0.2 (seed 0)",
+    "bimodal/diffusion": "0.3 <= positive <= 0.7, near_mode > 0.75, off_mode < 0.25 (seed 0)",
+    "bimodal/flow": "the same on the mean of seeds 0-2",
+    "loss/": "ratio < 0.6 (seed 0)",
+    "left_right/vla": "follows >= 0.95 (seed 0)",
+    "left_right/flow": "follows <= 0.7 (seed 0)",
+    "left_right/flow_task_words": "follows >= 0.95 (seed 0)",
+    "three/vla": "nearest >= 0.8 (seed 0)",
+    "three/flow": "nearest <= 0.55 (seed 0)",
+    "guidance": "means of seeds 0-2: guided_toward >= 2 x plain_toward > 0, guided >= 0.95, guided > plain",
+    "film/": "err < 0.2 and other > 2 x err (seed 0)",
+    "entities/250": "nearest >= 0.8 (seed 0)",
+    "entities/60_": "means of seeds 0-4: grounded >= 0.45 and >= plain + 0.1",
+    "entities/100_no_tokens": "nearest >= 0.7 (seed 0)",
+    "pads/": "means of seeds 0-2: min(contrast) >= 0.8 and >= max(mean) + 0.2",
+    "camera/": "err < 0.2, blind_err > 0.35 and > 2 x err, moved > 0.2 (seed 0)",
+}
+
+
+def bound(name: str) -> str:
+    return next((text for key, text in BOUNDS.items() if name == key or (key.endswith(("/", "_"))
+                                                                         and name.startswith(key))), "")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
@@ -95,7 +121,8 @@ def main() -> None:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"threads": args.threads, "kernels": kernels, "seeds": args.seeds,
-                                         "figures": results}, indent=1) + "\n")
+                                         "figures": results, "bounds": {n: bound(n) for n in results}},
+                                        indent=1) + "\n")
 
 
 if __name__ == "__main__":

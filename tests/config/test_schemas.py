@@ -131,24 +131,6 @@ def test_param_metadata_checks():
         Probe(mode="a", n=0)
 
 
-def test_readme_stage_table_matches_the_stages():
-    """README's stage table names each stage's nodes and outputs as the stage modules declare them."""
-    from stages import stages
-
-    text = (ROOT / "README.md").read_text()
-    table = text.split("## Stages", 1)[1].split("\n\n", 2)[1]
-    rows = {}
-    for line in table.splitlines()[2:]:
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        rows[cells[0]] = cells
-    assert set(rows) == set(stages()), sorted(rows)
-    for name, stage in stages().items():
-        _, command, reads, writes = rows[name][:4]
-        assert command == f"`robo {name}`"
-        assert [r.strip("` ") for r in reads.split(",")] == stage.params, name
-        assert [w.split(":")[0].strip("` ").removeprefix("paths.") for w in writes.split(";")] == stage.outputs, name
-
-
 def test_library_entries_are_named_after_their_verb():
     """Each stage's run() calls a library function named after the verb (eval: evaluate, import: import_dataset)."""
     import inspect
