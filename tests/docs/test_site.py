@@ -47,8 +47,9 @@ def test_every_quoted_figure_is_its_files(tmp_path):
     repo = clone_project(tmp_path / "repo")
     readme = repo / "README.md"
     readme.write_text(readme.read_text().replace("bc succeeds in 26%", "bc succeeds in 36%"))
-    (problem,) = [p for p in site.quoted_figures(repo) if "README" in p]
-    assert "not found" in problem  # the quote no longer reads as registered
+    problems = [p for p in site.quoted_figures(repo) if "README" in p]
+    assert len(problems) == 2 and "'bc succeeds in 26% of 50 episodes' not found" in problems[0], problems
+    assert "quotes 36%, which docs/quoted.yaml does not list" in problems[1], problems
     registry = repo / "docs" / "quoted.yaml"
     registry.write_text(registry.read_text().replace("bc succeeds in 26%", "bc succeeds in 36%"))
     assert site.quoted_figures(repo) == ["README.md: 'bc succeeds in 36% of 50 episodes' but "
