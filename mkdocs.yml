@@ -19,6 +19,7 @@ theme:
     primary: indigo
 plugins:
   - search
+  - offline                 # search and navigation work from file://, with no server
 markdown_extensions:
   - admonition
   - attr_list
@@ -38,6 +39,10 @@ validation:
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
+extra:
+  # the offline plugin's search shim, vendored (scripts/vendor_docs.py) instead of loaded from a CDN
+  polyfills:
+    - assets/iframe-worker-shim.js
 nav:
   - Home: index.md
   - Getting started:

@@ -76,8 +76,9 @@ def test_nothing_points_at_a_file_that_is_not_in_the_repository():
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
     for page in pages:
         text = page.read_text()
+        prose = re.sub(r"`[^`\n]*`", "", re.sub(r"(?ms)^( {4}|```).*?$", "", text))  # code is not a link
         assert not re.search(r"(?<![\w/.-])runs/", text), f"{page}: points at runs/, which is not in the repository"
-        for target in LINK.findall(text):
+        for target in LINK.findall(prose):
             if re.match(r"[a-z]+:", target) or target.startswith("#"):
                 continue
             path = (page.parent / target.split("#")[0]).resolve().relative_to(ROOT)
@@ -122,7 +123,7 @@ def test_the_landing_page_and_a_results_page_in_a_browser_with_the_network_off(t
               or (e["method"] == "Runtime.consoleAPICalled" and e["params"]["type"] == "error")
               or (e["method"] == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")]
     assert errors == [], json.dumps(errors)[:3000]
-    assert got["index"]["title"].startswith("robo") and got["results"]["title"].startswith("Results: default")
+    assert got["index"]["title"].startswith("robo") and got["results"]["title"].startswith("default (obstacle)")
     for name, page in got.items():
         assert page["images"] and all(width > 0 for _, width in page["images"]), (name, page["images"])
     assert any("overlay_diffusion.png" in src for src, _ in got["index"]["images"])
