@@ -83,6 +83,26 @@ def table(rows: list[dict], policies: list[str]) -> list[dict]:
     return out
 
 
+def write_report(folder: Path, args: argparse.Namespace, rows: list[dict], summary: list[dict]) -> None:
+    """The small files of a seed study, to commit: the table, the command, the provenance, each pair's metrics."""
+    import shlex
+
+    from robo import atomic, provenance
+    from robo.project import find_root
+
+    argv = sys.argv[1:]
+    if "--report" in argv:  # the command without where its report went
+        i = argv.index("--report")
+        argv = argv[:i] + argv[i + 2:]
+    command = "benchmarks/seeds.py " + shlex.join(argv)
+    atomic.write_json(folder / "seeds.json", {"command": command, "params": args.params, "overrides": args.overrides,
+                                              "run": provenance.record(find_root()), "rows": rows,
+                                              "summary": summary})
+    for r in rows:
+        name = f"{r['policy']}_s{r['seed']}"
+        atomic.write_text(folder / f"{name}.json", (Path(args.out) / "eval" / name / "metrics.json").read_text())
+
+
 def main() -> None:
     argv = sys.argv[1:]
     overrides = argv[argv.index("--") + 1:] if "--" in argv else []
@@ -96,6 +116,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--threads", type=int, default=2, help="torch threads with --jobs 1")
     ap.add_argument("--table-only", action="store_true", help="tabulate the finished pairs, run nothing")
+    ap.add_argument("--report", default=None, help="also write seeds.json and each pair's metrics.json here (small "
+                    "files to commit, e.g. pipelines/<name>/reports/seeds), with the command and the run's provenance")
     ap.add_argument("--checkpoints", default=None,
                     help="evaluate the checkpoints of an earlier run (its <out>/checkpoints) instead of training")
     args = ap.parse_args(argv)
@@ -108,6 +130,8 @@ def main() -> None:
     summary = table(rows, args.policies)
     Path(args.out, "seeds.json").write_text(json.dumps({"params": args.params, "overrides": overrides,
                                                          "rows": rows, "summary": summary}, indent=1))
+    if args.report:
+        write_report(Path(args.report), args, rows, summary)
     print("| policy | " + " | ".join(f"seed {s}" for s in args.seeds)
           + " | mean | range | pooled 95% interval | failures (pooled) |")
     print("|---|" + "---:|" * (len(args.seeds) + 3) + "---|")

@@ -49,6 +49,20 @@ def test_the_table_pools_the_episodes_of_every_seed_and_reuses_finished_pairs(tm
     assert "| 80% | 90% | 70% | 80% | 70–90% |" in row and "(120/150)" in row
 
 
+def test_report_keeps_the_small_files_to_commit_with_the_command_and_the_run(tmp_path, monkeypatch):
+    seeds = load_seeds()
+    write_pair(tmp_path / "out", "act", 0, 0.80, {"missed_grasp": 0.20})
+    write_pair(tmp_path / "out", "act", 1, 0.90, {})
+    argv = ["--params", "p.yaml", "--policies", "act", "--seeds", "0", "1", "--out", str(tmp_path / "out")]
+    monkeypatch.setattr(sys, "argv", ["seeds.py", *argv[:2], "--report", str(tmp_path / "rep"), *argv[2:]])
+    seeds.main()
+    data = json.loads((tmp_path / "rep" / "seeds.json").read_text())
+    assert data["command"] == "benchmarks/seeds.py " + " ".join(argv)  # where the report went left out
+    assert data["summary"][0]["per_seed"] == [0.80, 0.90] and len(data["run"]["commit"]) >= 40
+    assert sorted(p.name for p in (tmp_path / "rep").iterdir()) == ["act_s0.json", "act_s1.json", "seeds.json"]
+    assert json.loads((tmp_path / "rep" / "act_s0.json").read_text())["success_rate"] == 0.80
+
+
 def test_table_only_leaves_unfinished_pairs_alone(tmp_path, monkeypatch):
     seeds = load_seeds()
     write_pair(tmp_path, "flow", 0, 0.5, {"missed_grasp": 0.5})
