@@ -148,6 +148,7 @@ stages:
       - stages/report.py
       - robo/atomic.py
       - robo/eval
+      - robo/provenance.py
       - robo/view
     params:
       - pipeline

@@ -130,6 +130,7 @@ stages:
     - ../../stages/report.py
     - ../../robo/atomic.py
     - ../../robo/eval
+    - ../../robo/provenance.py
     - ../../robo/view
     metrics:
     - ../../${paths.report}/metrics.json:
