@@ -24,12 +24,17 @@ locked() {
   fi
   grep -v -E "^WARNING: Location .* is ignored" "$log" || true; rm -f "$log"
 }
+# An environment built from these lock files (and this setup.sh, pyproject.toml and Python) records their hash;
+# running the same line again finds it up to date and leaves it as it is.
+stamp() { cat "$@" scripts/setup.sh pyproject.toml 2>/dev/null | sha256sum | cut -c1-16; python3 --version; echo "${TORCH_SPEC:-}"; }
+current() { [ -f "$1/.robo-setup" ] && [ "$(cat "$1/.robo-setup")" = "$(stamp "${@:2}")" ] && "$1/bin/python" -c "import robo" 2>/dev/null; }
 if [ "${1:-}" = aloha ] || [ "${1:-}" = metaworld ]; then
   # gym-aloha needs MuJoCo < 3.9 and metaworld pins 3.3.0, while robo's own tasks run on the newest.
   # A venv whose own site-packages come first, then .venv's (a .pth line adds them at the end):
   # it installs only what requirements/$1.txt changes, and robo's core keeps its MuJoCo in .venv.
   [ -x "$venv/bin/python" ] || { echo "setup: run 'bash scripts/setup.sh dev' first ($venv is the base of $venv-$1)" >&2; exit 1; }
   overlay="$venv-$1"
+  if current "$overlay" "$req/$1.txt" "$req/dev.txt"; then echo "setup: $overlay is up to date"; exit 0; fi
   rm -rf "$overlay" && python3 -m venv "$overlay"
   base=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
   own=$("$overlay/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
@@ -49,6 +54,7 @@ if [ "${1:-}" = aloha ] || [ "${1:-}" = metaworld ]; then
   printf '#!/bin/sh\nexec "$(dirname "$0")/python" -m robo.cli "$@"\n' > "$overlay/bin/robo"
   chmod +x "$overlay/bin/robo"
   "$overlay/bin/python" -c "import mujoco, robo; print('setup: $overlay has MuJoCo', mujoco.__version__)"
+  stamp "$req/$1.txt" "$req/dev.txt" > "$overlay/.robo-setup"
   exit 0
 fi
 case "${1:-}" in
@@ -59,13 +65,20 @@ esac
 # MuJoCo renders offscreen through EGL (Mesa's software rasteriser when there is no GPU).
 apt_install() {
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    apt-get update -qq && apt-get install -y -qq "$@" >/dev/null
+    # one apt-get at a time when several setups run side by side (CI builds its environments so)
+    flock /tmp/robo-setup-apt.lock sh -c "apt-get update -qq && apt-get install -y -qq $* >/dev/null"
   else
     echo "setup: install $* (Debian package names) for $purpose" >&2
   fi
 }
 if ! ldconfig -p 2>/dev/null | grep -q "libEGL_mesa.so.0"; then
   purpose="MuJoCo's offscreen rendering" apt_install libegl1 libegl-mesa0 libgl1-mesa-dri
+fi
+files=("$req/torch-cpu.txt" "$req/$lock.txt")
+[ "$lock" = dev ] && files+=("$req/openpi-client.txt" "$req/tokenizers-1.txt")
+if current "$venv" "${files[@]}"; then
+  echo "setup: $venv is up to date with ${files[*]}"
+  exit 0
 fi
 rm -rf "$venv" && python3 -m venv "$venv"
 if [ -n "${TORCH_SPEC:-}" ]; then
@@ -87,4 +100,5 @@ if [ "$lock" = dev ]; then
   command -v chromium >/dev/null || purpose="the browser tests" apt_install chromium
 fi
 "$venv/bin/python" -c "import robo" || { echo "setup: robo does not import in $venv" >&2; exit 1; }
+stamp "${files[@]}" > "$venv/.robo-setup"
 echo "setup: robo installed in $venv from $req/$lock.txt (activate with: . $venv/bin/activate)"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import typing
 from pathlib import Path
 from typing import Any
@@ -38,13 +39,19 @@ def options(root: Path, group: str) -> list[str]:
     return sorted(p.stem for p in (root / "conf" / group).glob("*.yaml"))
 
 
-def reference(nodes: list[str], root: Path, overrides: tuple[str, ...] = ()) -> list[tuple[str, str, list[tuple]]]:
-    """Per node: its name, a note on its choices (plugin kinds), and its (key, type, value, meaning)
-    rows, as conf/ composes them (with `overrides`, e.g. policy=act)."""
+@functools.lru_cache(maxsize=64)
+def _composed(root: Path, overrides: tuple[str, ...]) -> Any:
+    """conf/ composed and validated, once per set of overrides (the docs' pages ask for it 30 times)."""
     from robo.config.compose import compose
     from robo.config.validate import validate
 
-    cfg = validate(compose(list(overrides), root))
+    return validate(compose(list(overrides), root))
+
+
+def reference(nodes: list[str], root: Path, overrides: tuple[str, ...] = ()) -> list[tuple[str, str, list[tuple]]]:
+    """Per node: its name, a note on its choices (plugin kinds), and its (key, type, value, meaning)
+    rows, as conf/ composes them (with `overrides`, e.g. policy=act)."""
+    cfg = _composed(root, tuple(overrides))
     out = []
     for node in nodes:
         value = cfg[node]

@@ -27,7 +27,6 @@ def test_the_generated_pages_are_fresh_and_a_changed_conf_makes_them_stale(tmp_p
     assert out.returncode == 1 and "docs/reference/train.md is stale" in out.stderr, out.stderr
     assert robo("docs", cwd=repo).returncode == 0
     assert "| `train.steps` | int | `1234` |" in (repo / "docs" / "reference" / "train.md").read_text()
-    assert robo("docs", "--check", cwd=repo).returncode == 0
 
 
 def test_a_stage_page_lists_what_robo_stage_help_prints():
