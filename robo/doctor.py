@@ -145,8 +145,10 @@ def overlays(cfg: Any | None) -> list[Check]:
         venv = base.parent / f"{base.name}-{extra}"
         python = venv / "bin" / "python"
         here = importlib.util.find_spec(module) is not None
+        # found on the overlay's path (not imported: the benchmarks take seconds to import)
+        probe = f"import importlib.util, sys; sys.exit(importlib.util.find_spec({module!r}) is None)"
         usable = here or (python.is_file() and subprocess.run(
-            [str(python), "-c", f"import {module}"], capture_output=True, timeout=120).returncode == 0)
+            [str(python), "-c", probe], capture_output=True, timeout=120).returncode == 0)
         value = ("this environment" if here else str(venv)) if usable else "not built"
         status, fix = ("ok", "") if usable else ("note", f"bash scripts/setup.sh {extra}")
         if env == env_name and not here:  # the configured task runs only inside its overlay

@@ -12,7 +12,8 @@ venv=${ROBO_LATEST_VENV:-.venv-latest}
 phase=${1:-all}
 log=.robo/check-latest && mkdir -p "$log"
 pipq() {
-  local out rc; out=$("$venv/bin/python" -m pip install -q --disable-pip-version-check "$@" 2>&1); rc=$?
+  local out rc compile=--no-compile; [ -n "${PYTHONDONTWRITEBYTECODE:-}" ] && compile=--compile  # as setup.sh
+  out=$("$venv/bin/python" -m pip install -q --disable-pip-version-check "$compile" "$@" 2>&1); rc=$?
   grep -v -E "^WARNING: Location .* is ignored" <<<"$out" || true; return $rc
 }
 # The unit tests of the code that calls the dependencies' APIs most: the instruction encoder

@@ -17,16 +17,23 @@ cd "$(dirname "$0")/.."
 venv=${ROBO_VENV:-.venv}
 req=requirements
 # --no-deps: the lock is the whole environment; hashes: every file is the one the lock was made with
+# Byte-compile at install only where Python will not do it itself on first import
+# (PYTHONDONTWRITEBYTECODE set): then every process would recompile torch's modules. Otherwise
+# Python writes each module's .pyc when it is first imported, which compiles only what runs.
+compile=--no-compile
+[ -n "${PYTHONDONTWRITEBYTECODE:-}" ] && compile=--compile
 locked() {
   local log; log=$(mktemp)
-  if ! "$1/bin/python" -m pip install -q --disable-pip-version-check --no-deps --require-hashes "${@:2}" >"$log" 2>&1; then
+  if ! "$1/bin/python" -m pip install -q --disable-pip-version-check "$compile" --no-deps --require-hashes "${@:2}" \
+      >"$log" 2>&1; then
     cat "$log" >&2; rm -f "$log"; echo "setup: installing ${*:2} into $1 failed" >&2; return 1
   fi
   grep -v -E "^WARNING: Location .* is ignored" "$log" || true; rm -f "$log"
 }
 # An environment built from these lock files (and this setup.sh, pyproject.toml and Python) records their hash;
 # running the same line again finds it up to date and leaves it as it is.
-stamp() { cat "$@" scripts/setup.sh pyproject.toml 2>/dev/null | sha256sum | cut -c1-16; python3 --version; echo "${TORCH_SPEC:-}"; }
+stamp() { cat "$@" scripts/setup.sh pyproject.toml 2>/dev/null | sha256sum | cut -c1-16; python3 --version
+  echo "${TORCH_SPEC:-}$compile"; }
 current() { [ -f "$1/.robo-setup" ] && [ "$(cat "$1/.robo-setup")" = "$(stamp "${@:2}")" ] && "$1/bin/python" -c "import robo" 2>/dev/null; }
 if [ "${1:-}" = aloha ] || [ "${1:-}" = metaworld ]; then
   # gym-aloha needs MuJoCo < 3.9 and metaworld pins 3.3.0, while robo's own tasks run on the newest.
@@ -83,7 +90,7 @@ fi
 rm -rf "$venv" && python3 -m venv "$venv"
 if [ -n "${TORCH_SPEC:-}" ]; then
   # shellcheck disable=SC2086  # the spec may carry pip options (--index-url ...)
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check $TORCH_SPEC
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "$compile" $TORCH_SPEC
   locked "$venv" -r "$req/$lock.txt"
 else
   locked "$venv" -r "$req/torch-cpu.txt" -r "$req/$lock.txt"
