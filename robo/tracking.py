@@ -331,7 +331,10 @@ def log_params(params: Mapping[str, Any]) -> None:
         return
     import mlflow
 
-    items = [(k, "null" if v is None else str(v)[:6000]) for k, v in params.items()]
+    from robo.secrets import REDACTED, is_secret
+
+    items = [(k, REDACTED if is_secret(k) and v is not None else "null" if v is None else str(v)[:6000])
+             for k, v in params.items()]
     for i in range(0, len(items), 100):  # the store takes batches of at most 100 params
         _logged(lambda batch=dict(items[i : i + 100]): mlflow.log_params(batch))
 

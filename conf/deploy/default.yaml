@@ -1,8 +1,14 @@
 action: serve
 host: 127.0.0.1
 port: 8000
-token: null
+token_env: ROBO_DEPLOY_TOKEN   # the shared secret comes from this variable (or token_file), never from here
+token_file: null
+tls_cert_file: null            # serve over wss:// with this certificate and key (PEM)
+tls_key_file: null
+tls_ca_file: null              # run: connect over wss://, trusting this CA bundle
 max_frame_mb: 16.0
+max_connections: 16
+max_instruction_chars: 1000
 mode: async
 chunk_threshold: 0.5
 similarity: 0.01

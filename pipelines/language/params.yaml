@@ -232,8 +232,14 @@ deploy:
   action: serve
   host: 127.0.0.1
   port: 8000
-  token: null
+  token_env: ROBO_DEPLOY_TOKEN
+  token_file: null
+  tls_cert_file: null
+  tls_key_file: null
+  tls_ca_file: null
   max_frame_mb: 16.0
+  max_connections: 8
+  max_instruction_chars: 1000
   mode: async
   chunk_threshold: 0.5
   similarity: 0.01

@@ -37,6 +37,10 @@ def _hydra_error(exc: Exception, overrides: list[str]) -> ConfigError:
         r"Could not append to config\. An item is already at '([^']+)'", text
     )
     if m and "not in struct" in (cause + text):
+        from robo.secrets import is_secret, refuse_as_config
+
+        if is_secret(m.group(1)):
+            return refuse_as_config(m.group(1))
         return ConfigError(f"unknown key {m.group(1)}{suggest_key(m.group(1))}")
     m = re.search(r"Could not load '([^']+)'", text)
     if m:
@@ -46,6 +50,10 @@ def _hydra_error(exc: Exception, overrides: list[str]) -> ConfigError:
 
 
 def _not_in_file(key: str, path: Path) -> ConfigError:
+    from robo.secrets import is_secret, refuse_as_config
+
+    if is_secret(key):
+        return refuse_as_config(key)
     hint = suggest_key(key)
     if hint == f" (did you mean {key}?)":  # a key robo knows that the file predates
         return ConfigError(f"{path} has no {key}: it was composed before robo had that key; "

@@ -88,8 +88,10 @@ class _Job:
         # The exit code goes to a file in the sweep folder (shared storage on a cluster), so the
         # sweeping process can report failed jobs whatever launcher ran them.
         from robo import atomic
+        from robo.secrets import redact_overrides
 
-        atomic.write_json(status, {"job": job, "overrides": overrides, "exit_code": code,
+        atomic.write_json(status, {"job": redact_overrides(job), "overrides": redact_overrides(overrides),
+                                   "exit_code": code,
                                    "log": str(log), "launcher_log": _launcher_log()})
         return code
 

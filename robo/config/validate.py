@@ -33,6 +33,10 @@ def check_node(key: str, value: Any, schema: type | None) -> DictConfig:
         typed = OmegaConf.merge(OmegaConf.structured(schema), value)
     except ConfigKeyError as exc:
         full = f"{key}.{exc.full_key}" if exc.full_key else key
+        from robo.secrets import is_secret, refuse_as_config
+
+        if is_secret(full):
+            raise refuse_as_config(full) from None
         parent = exc.object_type if dataclasses.is_dataclass(exc.object_type) else schema
         hint = suggest(str(exc.key), _fields(parent))
         if "did you mean" in hint:

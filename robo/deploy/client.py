@@ -33,9 +33,15 @@ class PolicyClient:
     """A synchronous connection to a policy server (openpi's WebsocketClientPolicy protocol)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8000, token: str | None = None,
-                 timeout_s: float = 10.0, max_frame_bytes: int = protocol.MAX_FRAME_BYTES):
-        self.uri = f"ws://{host}:{port}"
+                 timeout_s: float = 10.0, max_frame_bytes: int = protocol.MAX_FRAME_BYTES,
+                 tls_ca_file: str | None = None):
+        self.uri = f"{'wss' if tls_ca_file else 'ws'}://{host}:{port}"
         self.token, self.timeout_s, self.max_frame_bytes = token, timeout_s, max_frame_bytes
+        self.tls = None
+        if tls_ca_file:  # wss://, trusting only what this CA bundle signed, the host name checked
+            import ssl
+
+            self.tls = ssl.create_default_context(cafile=str(tls_ca_file))
         self.ws = None
         self.metadata: dict[str, Any] = {}
 
@@ -44,7 +50,7 @@ class PolicyClient:
 
         headers = {"Authorization": f"Api-Key {self.token}"} if self.token else None
         self.ws = connect(self.uri, additional_headers=headers, compression=None, max_size=self.max_frame_bytes,
-                          open_timeout=self.timeout_s, close_timeout=1.0, legacy=True)
+                          open_timeout=self.timeout_s, close_timeout=1.0, legacy=True, ssl=self.tls)
         self.metadata = protocol.unpack(self.ws.recv(timeout=self.timeout_s))
         return self.metadata
 

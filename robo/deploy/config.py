@@ -12,10 +12,22 @@ from robo.config.schema import Invalid, Schema, param
 class DeployConfig(Schema):
     action: str = param("serve (a checkpoint) | run (drive the robot from a server) | bench (both, in "
                         "simulation, with injected latency)", choices=("serve", "run", "bench"))
-    host: str = param("server address; anything but 127.0.0.1 needs deploy.token")
+    host: str = param("server address; anything but loopback needs a token (deploy.token_env / token_file)")
     port: int = param("server port (0: any free one)", min=0)
-    token: Optional[str] = param("shared secret; clients send `Authorization: Api-Key <token>`")
+    token_env: Optional[str] = param("the environment variable holding the shared secret (never a config value); "
+                                     "clients send `Authorization: Api-Key <token>`; null: none")
+    token_file: Optional[str] = param("or a file holding it, readable by its owner only (chmod 600); it wins over "
+                                      "token_env")
+    tls_cert_file: Optional[str] = param("serve: the TLS certificate (PEM, its chain after it): the server speaks "
+                                         "wss://; with tls_key_file")
+    tls_key_file: Optional[str] = param("serve: the certificate's private key (PEM)")
+    tls_ca_file: Optional[str] = param("run: connect with wss://, trusting the certificates this CA bundle (PEM) "
+                                       "signed; null: plain ws://")
     max_frame_mb: float = param("largest frame the server accepts", min=0.01)
+    max_connections: int = param("serve: connections at once; the next is refused (HTTP 503) until one closes",
+                                 min=1)
+    max_instruction_chars: int = param("serve: the longest instruction (`task` / `prompt`) a request may carry; "
+                                       "longer ones get an error frame", min=1)
     mode: str = param("async (request ahead, never wait) | sync (wait for each chunk: the baseline)",
                       choices=("async", "sync"))
     chunk_threshold: float = param("async: request when the queue holds <= this share of a chunk", min=0.0)
@@ -40,6 +52,8 @@ class DeployConfig(Schema):
                                              "(sync at high latency needs more); null: the env's")
 
     def check(self) -> None:
+        if (self.tls_cert_file is None) != (self.tls_key_file is None):
+            raise Invalid("tls_cert_file", "give tls_cert_file and tls_key_file together")
         bad = [m for m in self.modes if m not in ("sync", "async", "async_rtc")]
         if bad:
             raise Invalid("modes", f"{bad}: use sync, async, async_rtc")

@@ -6,7 +6,8 @@ numpy scalar {b"__npgeneric__": True, b"data": <value>, b"dtype": ...}. Object, 
 dtypes are refused both ways: decoding never builds anything but plain arrays and scalars.
 
 Conversation (openpi's): on connect the server sends one metadata frame; then each request is an
-observation map and each reply `{"actions": (H, A) float32}`; a text frame is an error. robo's
+observation map and each reply `{"actions": (H, A) float32}`; a text frame is an error,
+`error: <code>: <message>` with code bad_frame, bad_request, too_long or internal. robo's
 asynchronous extension, offered in the metadata under "robo" and used when a request carries
 "robo.timestep": the reply says which timestep its chunk starts at and how long inference took,
 and a request may carry "robo.prefix" (actions already queued: real-time chunking).
@@ -25,7 +26,12 @@ MAX_FRAME_BYTES = 16 * 2**20  # the default frame-size cap: 2 x 480x640 RGB + st
 
 
 class ProtocolError(ValueError):
-    """A frame that does not decode to what the protocol allows."""
+    """A frame that does not decode to what the protocol allows, or a request the server refuses.
+    `code` is the short word the error frame starts with (`error: <code>: <message>`)."""
+
+    def __init__(self, message: str, code: str = "bad_request"):
+        super().__init__(message)
+        self.code = code
 
 
 def _encode(obj: Any) -> Any:
@@ -73,7 +79,7 @@ def pack(obj: Any) -> bytes:
 def unpack(frame: bytes) -> Any:
     """Decode one frame; ProtocolError for anything but msgpack of maps, lists, scalars and arrays."""
     if not isinstance(frame, (bytes, bytearray, memoryview)):
-        raise ProtocolError("expected a binary frame")
+        raise ProtocolError("expected a binary frame", "bad_frame")
     try:
         return msgpack.unpackb(frame, object_hook=_decode, raw=False, strict_map_key=False,
                                max_bin_len=MAX_FRAME_BYTES, max_str_len=2**20, max_array_len=2**20,
@@ -81,4 +87,4 @@ def unpack(frame: bytes) -> Any:
     except ProtocolError:
         raise
     except Exception as exc:  # noqa: BLE001 - msgpack raises many types for bad input
-        raise ProtocolError(f"not a msgpack frame ({type(exc).__name__}: {exc})") from None
+        raise ProtocolError(f"not a msgpack frame ({type(exc).__name__})", "bad_frame") from None

@@ -80,7 +80,11 @@ def run(env: TaskConfig, robot: RobotConfig, options: DeployConfig, *, calibrati
     from robo.console import console, warn
 
     task, arm = _robot(env, robot, options, calibration_dir)
-    client = PolicyClient(options.host, options.port, options.token, max_frame_bytes=int(options.max_frame_mb * 2**20))
+    from robo.secrets import read_secret
+
+    client = PolicyClient(options.host, options.port, read_secret(options.token_env, options.token_file,
+                                                                   "deploy.token_file"),
+                          max_frame_bytes=int(options.max_frame_mb * 2**20), tls_ca_file=options.tls_ca_file)
     try:
         metadata = client.connect()
     except Exception as exc:  # noqa: BLE001 - refused, timed out, bad handshake: one line

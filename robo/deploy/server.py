@@ -1,11 +1,14 @@
 """`robo deploy serve`: a checkpoint behind a WebSocket, speaking openpi's policy protocol and
 robo's asynchronous extension (see protocol.py).
 
-Each connection is its own coroutine; inference runs in one worker thread (the policy serves
-one caller at a time), so a slow or malformed client delays only its own replies. Frames are
-capped in size, observations checked against the checkpoint's features (keys, dtypes, shapes),
-errors answered with a text frame. Bound to 127.0.0.1 unless a token is given; the token is
-checked as openpi's clients send it (`Authorization: Api-Key <token>`), in constant time.
+Each connection is its own coroutine and handles one request at a time: it reads a frame, checks it
+in the event loop (sizes, keys, dtypes, shapes, the instruction's length, every robo.* field), then
+queues it for the one inference thread. So a client holds at most one place in that queue, and
+requests from many connections are served in turn: a flooding or malformed client delays only its
+own replies. Frames are capped in size, connections in number (`max_connections`); errors are
+answered with `error: <code>: <message>` frames (what went wrong inside goes to the server's log).
+Bound to 127.0.0.1 unless a token is given; the token is checked as openpi's clients send it
+(`Authorization: Api-Key <token>`), in constant time; with a certificate the server speaks wss://.
 """
 
 from __future__ import annotations
@@ -13,27 +16,33 @@ from __future__ import annotations
 import asyncio
 import hmac
 import http
+import ssl
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from websockets.exceptions import ConnectionClosed
 
 from robo.deploy import protocol
 from robo.errors import RoboError
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+MAX_STRIKES = 16  # error frames in a row before the server closes that connection (1008)
+INT_FIELDS = ("robo.timestep", "robo.id", "robo.seed")
 
 
 class InferenceService:
     """The policy of a checkpoint and the checks of what a request may contain."""
 
-    def __init__(self, checkpoint: str | Path, device: str = "cpu", seed: int = 0, rtc_guidance: str = "estimate"):
+    def __init__(self, checkpoint: str | Path, device: str = "cpu", seed: int = 0, rtc_guidance: str = "estimate",
+                 max_instruction_chars: int = 1000):
         import torch
 
         from robo.train.checkpoint import load_policy, read_config
 
+        self.max_instruction_chars = max_instruction_chars
         self.policy = load_policy(checkpoint, device)
         self.config = read_config(self.policy.checkpoint_path)
         self.generator = torch.Generator().manual_seed(seed)
@@ -76,35 +85,67 @@ class InferenceService:
             out[key] = value
         return out
 
+    def validate(self, request: Any) -> dict[str, Any]:
+        """The request as inference takes it (its observation checked, its instruction and robo.* fields
+        typed and within bounds), or ProtocolError naming what is wrong. Cheap: the event loop runs it."""
+        if not isinstance(request, dict):
+            raise protocol.ProtocolError("a request is a map of observation keys to arrays")
+        out: dict[str, Any] = {"obs": self.check(request)}
+        task = request.get("task", request.get("prompt"))
+        if task is not None:
+            if not isinstance(task, str):
+                raise protocol.ProtocolError(f"task: expected a string, got {type(task).__name__}")
+            if len(task) > self.max_instruction_chars:
+                raise protocol.ProtocolError(f"task: {len(task)} characters, the most this server takes is "
+                                             f"{self.max_instruction_chars} (deploy.max_instruction_chars)", "too_long")
+        out["task"] = task
+        for key in INT_FIELDS:
+            if key in request:
+                value = request[key]
+                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**63:
+                    raise protocol.ProtocolError(f"{key}: expected a non-negative int, got {value!r:.40}")
+                out[key] = int(value)
+        prefix = request.get("robo.prefix")
+        if prefix is not None and self.rtc and len(prefix):
+            chunk, dim = self.policy.chunk_length, self.policy.action_dim
+            if not isinstance(prefix, np.ndarray) or prefix.dtype.kind != "f" or prefix.ndim != 2 \
+                    or prefix.shape[1] != dim or not 0 < prefix.shape[0] <= chunk:
+                raise protocol.ProtocolError(f"robo.prefix: expected (n, {dim}) float actions, 0 < n <= {chunk}")
+            if not np.isfinite(prefix).all():
+                raise protocol.ProtocolError("robo.prefix: not finite")
+            delay = request.get("robo.delay", len(prefix))
+            if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or not 0 <= delay < chunk:
+                raise protocol.ProtocolError(f"robo.delay: expected an int in [0, {chunk}), got {delay!r:.40}")
+            out["robo.prefix"], out["robo.delay"] = np.array(prefix, np.float32), int(delay)  # a writable copy
+        return out
+
     def infer(self, request: dict) -> dict[str, Any]:
+        """One request's reply."""
+        return self.run(self.validate(request))
+
+    def run(self, checked: dict[str, Any]) -> dict[str, Any]:
+        """The reply to a request `validate` returned (the inference thread runs it)."""
         import torch
 
         from robo.policy.base import observation_to_batch
 
-        obs = self.check(request)
-        task = request.get("task", request.get("prompt"))
-        batch = observation_to_batch(obs, task=str(task) if task is not None else None)
+        batch = observation_to_batch(checked["obs"], task=checked["task"])
         t0 = time.perf_counter()
         # a client may fix the sampling noise (robo.seed): then the chunk is a function of the
         # observation alone, so chunks requested one after another agree on their mode
-        generator = torch.Generator().manual_seed(int(request["robo.seed"])) if "robo.seed" in request \
+        generator = torch.Generator().manual_seed(checked["robo.seed"]) if "robo.seed" in checked \
             else self.generator
-        prefix = request.get("robo.prefix")
-        if prefix is not None and self.rtc and len(prefix):
-            prefix = np.array(prefix, np.float32)  # a writable copy of the frame's bytes
-            if prefix.ndim != 2 or prefix.shape[1] != self.policy.action_dim:
-                raise protocol.ProtocolError(f"robo.prefix: expected (n, {self.policy.action_dim}) actions")
-            delay = int(request.get("robo.delay", len(prefix)))
-            chunk = self.policy.predict_guided(batch, torch.from_numpy(prefix[None]), delay, generator,
-                                                guidance=self.rtc_guidance)
+        if "robo.prefix" in checked:
+            chunk = self.policy.predict_guided(batch, torch.from_numpy(checked["robo.prefix"][None]),
+                                                checked["robo.delay"], generator, guidance=self.rtc_guidance)
         else:
             chunk = self.policy.predict_action_chunk(batch, generator)
         reply: dict[str, Any] = {"actions": chunk[0].cpu().numpy().astype(np.float32)}
-        if "robo.timestep" in request:
-            reply["robo.timestep"] = int(request["robo.timestep"])
+        if "robo.timestep" in checked:
+            reply["robo.timestep"] = checked["robo.timestep"]
             reply["robo.infer_ms"] = (time.perf_counter() - t0) * 1000.0
-        if "robo.id" in request:
-            reply["robo.id"] = int(request["robo.id"])
+        if "robo.id" in checked:
+            reply["robo.id"] = checked["robo.id"]
         return reply
 
 
@@ -115,22 +156,44 @@ async def _send(ws, frame: bytes) -> None:
         pass
 
 
+def tls_context(cert_file: str, key_file: str) -> ssl.SSLContext:
+    """The server's TLS: this certificate (and chain) with its key, TLS 1.2 at the least."""
+    ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    ctx.minimum_version = ssl.TLSVersion.TLSv1_2
+    try:
+        ctx.load_cert_chain(str(Path(cert_file).expanduser()), str(Path(key_file).expanduser()))
+    except (OSError, ssl.SSLError) as exc:
+        raise RoboError(f"deploy.tls_cert_file {cert_file} / tls_key_file {key_file}: cannot load them "
+                        f"({exc.__class__.__name__}: {exc})") from None
+    return ctx
+
+
 class PolicyServer:
     def __init__(self, service: InferenceService, host: str = "127.0.0.1", port: int = 8000,
                  token: str | None = None, max_frame_bytes: int = protocol.MAX_FRAME_BYTES,
-                 extra_latency_ms: float = 0.0):
+                 extra_latency_ms: float = 0.0, tls: ssl.SSLContext | None = None, max_connections: int = 16,
+                 log=None):
         if host not in LOOPBACK and not token:
-            raise RoboError(f"deploy.host={host} reaches beyond this machine: set deploy.token (clients send it as "
-                            "`Authorization: Api-Key <token>`), or serve on 127.0.0.1")
+            raise RoboError(f"deploy.host={host} reaches beyond this machine: give the server a token (export it "
+                            "in $ROBO_DEPLOY_TOKEN, deploy.token_env, or put it in deploy.token_file; clients send "
+                            "it as `Authorization: Api-Key <token>`), or serve on 127.0.0.1")
         self.service, self.host, self.port, self.token = service, host, port, token
         self.max_frame_bytes, self.extra_latency_s = max_frame_bytes, extra_latency_ms / 1000.0
+        self.tls, self.max_connections = tls, max_connections
         self.pool = ThreadPoolExecutor(1, thread_name_prefix="robo-infer")
         self.meta = protocol.pack(service.metadata())
-        self.served = 0
+        self.served = self.refused = self.errors = 0
+        self.open = 0
+        self.log = log or (lambda message: None)
 
     def _authorise(self, connection, request):
         if request.path in ("/healthz", "/health"):
             return connection.respond(http.HTTPStatus.OK, "OK\n")
+        if self.open >= self.max_connections:
+            self.refused += 1
+            return connection.respond(http.HTTPStatus.SERVICE_UNAVAILABLE,
+                                      f"busy: {self.open} connections, the most this server takes "
+                                      "(deploy.max_connections); try again\n")
         if self.token:
             sent = request.headers.get("Authorization", "")
             if not hmac.compare_digest(sent.encode(), f"Api-Key {self.token}".encode()):
@@ -139,57 +202,89 @@ class PolicyServer:
 
     async def _connection(self, ws) -> None:
         loop = asyncio.get_running_loop()
-        await ws.send(self.meta)
-        async for frame in ws:
-            try:
-                request = protocol.unpack(frame)
-                if not isinstance(request, dict):
-                    raise protocol.ProtocolError("a request is a map of observation keys to arrays")
-                reply = await loop.run_in_executor(self.pool, self.service.infer, request)
-            except protocol.ProtocolError as exc:
-                await ws.send(f"error: {exc}")
-                continue
-            except Exception as exc:  # noqa: BLE001 - one request's failure is that client's error frame
-                await ws.send(f"error: inference failed ({type(exc).__name__}: {exc})")
-                continue
-            if self.extra_latency_s:  # injected network delay: it delays this reply, not the next request
-                frame = protocol.pack(reply)
-                loop.call_later(self.extra_latency_s, lambda f=frame: asyncio.ensure_future(_send(ws, f)))
-            else:
-                await ws.send(protocol.pack(reply))
-            self.served += 1
+        self.open += 1
+        strikes = 0
+        try:
+            await ws.send(self.meta)
+            async for frame in ws:
+                try:
+                    checked = self.service.validate(protocol.unpack(frame))
+                    reply = await loop.run_in_executor(self.pool, self.service.run, checked)
+                except protocol.ProtocolError as exc:
+                    self.errors += 1
+                    strikes += 1
+                    await ws.send(f"error: {exc.code}: {exc}")
+                    if strikes >= MAX_STRIKES:  # a client that only sends junk costs the others; it goes
+                        await ws.close(1008, f"{MAX_STRIKES} bad requests in a row")
+                        return
+                    continue
+                except Exception as exc:  # noqa: BLE001 - one request's failure is that client's error frame
+                    self.errors += 1
+                    self.log(f"inference failed for a request: {type(exc).__name__}: {exc}")
+                    await ws.send("error: internal: inference failed (the server's log says why)")
+                    continue
+                if self.extra_latency_s:  # injected network delay: it delays this reply, not the next request
+                    out = protocol.pack(reply)
+                    loop.call_later(self.extra_latency_s, lambda f=out: asyncio.ensure_future(_send(ws, f)))
+                else:
+                    await ws.send(protocol.pack(reply))
+                self.served += 1
+                strikes = 0
+        except ConnectionClosed:
+            pass  # the client went (a reset, a dropped network): nothing to answer, nothing to log
+        finally:
+            self.open -= 1
 
     async def serve(self, ready: asyncio.Event | None = None, stop: asyncio.Event | None = None) -> None:
         from websockets.asyncio.server import serve
 
+        # open_timeout: a handshake not finished in 10 s (a half-open or slowloris connection) is closed
         async with serve(self._connection, self.host, self.port, max_size=self.max_frame_bytes, compression=None,
-                         process_request=self._authorise, max_queue=4, ping_interval=20) as server:
+                         process_request=self._authorise, max_queue=4, ping_interval=20, open_timeout=10,
+                         ssl=self.tls) as server:
             self.port = next(iter(server.sockets)).getsockname()[1]
             if ready is not None:
                 ready.set()
             await (stop.wait() if stop is not None else asyncio.Future())
 
 
+def server_from(checkpoint: str | Path, options) -> PolicyServer:
+    """The server `robo deploy serve` runs, from the deploy node (the token from its variable or file)."""
+    from robo.console import warn
+    from robo.secrets import read_secret
+
+    token = read_secret(options.token_env, options.token_file, "deploy.token_file")
+    tls = tls_context(options.tls_cert_file, options.tls_key_file) if options.tls_cert_file else None
+    if options.host not in LOOPBACK and tls is None:
+        warn(f"deploy.host={options.host} without TLS: the token and the observations travel in clear; give the "
+             "server deploy.tls_cert_file and deploy.tls_key_file")
+    service = InferenceService(checkpoint, rtc_guidance=options.rtc_guidance,
+                               max_instruction_chars=options.max_instruction_chars)
+    return PolicyServer(service, options.host, options.port, token, int(options.max_frame_mb * 2**20),
+                        options.extra_latency_ms, tls, options.max_connections, log=warn)
+
+
 def serve(checkpoint: str | Path, options) -> dict[str, Any]:
     """`robo deploy serve`: serve the checkpoint until interrupted (Ctrl-C)."""
     from robo.console import console
 
-    service = InferenceService(checkpoint, rtc_guidance=options.rtc_guidance)
-    server = PolicyServer(service, options.host, options.port, options.token, int(options.max_frame_mb * 2**20),
-                          options.extra_latency_ms)
+    server = server_from(checkpoint, options)
+    service = server.service
 
     async def main() -> None:
         ready = asyncio.Event()
         task = asyncio.create_task(server.serve(ready))
         await ready.wait()
         meta = service.metadata()
+        scheme = "wss" if server.tls else "ws"
         console.print(f"serving {meta['policy']} ({checkpoint}, step {meta['robo']['step']}) at "
-                      f"ws://{server.host}:{server.port}; chunk {meta['chunk_length']}, real-time chunking "
-                      f"{'yes' if service.rtc else 'no'}; Ctrl-C stops")
+                      f"{scheme}://{server.host}:{server.port}; chunk {meta['chunk_length']}, real-time chunking "
+                      f"{'yes' if service.rtc else 'no'}{'; token required' if server.token else ''}; Ctrl-C stops",
+                      soft_wrap=True)  # one line: the address is copied and parsed
         await task
 
     try:
         asyncio.run(main())
     except KeyboardInterrupt:
         pass
-    return {"requests_served": server.served}
+    return {"requests_served": server.served, "requests_refused": server.errors, "connections_refused": server.refused}

@@ -163,7 +163,9 @@ def save_checkpoint(directory: str | Path, policy, *, stats: Mapping[str, Any], 
         "policy_extra": policy.extra_config(),  # e.g. a frozen encoder's identity, checked on load
         "files": {p.name: p.stat().st_size for p in sorted(tmp.iterdir())},
     }
-    (tmp / CONFIG).write_text(json.dumps(config, indent=2, default=_json_default))
+    from robo.secrets import redact
+
+    (tmp / CONFIG).write_text(json.dumps(redact(config), indent=2, default=_json_default))
     atomic.fsync_tree(tmp)
     _fault("written")
     if not directory.exists():
@@ -271,11 +273,10 @@ def latest(directory: str | Path) -> Path:
 
 
 def _fault(point: str) -> None:
-    """Test hook: ROBO_CHECKPOINT_CRASH_AFTER=<point> kills the process there."""
-    if os.environ.get("ROBO_CHECKPOINT_CRASH_AFTER") == point:
-        import signal
+    """A crash point of the crash tests (robo/faults.py: ROBO_TEST_FAULTS=checkpoint.<point>)."""
+    from robo.faults import crash
 
-        os.kill(os.getpid(), signal.SIGKILL)
+    crash(f"checkpoint.{point}")
 
 
 def _json_default(value: Any) -> Any:

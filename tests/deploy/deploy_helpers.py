@@ -25,6 +25,48 @@ def stats_for(features: dict) -> dict:
     return out
 
 
+def certificates(folder):
+    """A CA and a server certificate it signed for 127.0.0.1 and localhost (PEM files), and a second CA."""
+    import datetime
+    import ipaddress
+
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    folder.mkdir(parents=True, exist_ok=True)
+    now = datetime.datetime.now(datetime.UTC)
+
+    def cert(subject, key, issuer, issuer_key, ca, sans=()):
+        b = (x509.CertificateBuilder().subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, subject)]))
+             .issuer_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, issuer)])).public_key(key.public_key())
+             .serial_number(x509.random_serial_number()).not_valid_before(now - datetime.timedelta(minutes=5))
+             .not_valid_after(now + datetime.timedelta(days=1))
+             .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
+        if sans:
+            b = b.add_extension(x509.SubjectAlternativeName(list(sans)), critical=False)
+        return b.sign(issuer_key, hashes.SHA256())
+
+    def write(name, obj):  # a certificate, or a private key
+        data = (obj.public_bytes(serialization.Encoding.PEM) if isinstance(obj, x509.Certificate) else
+                obj.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                  serialization.NoEncryption()))
+        (folder / name).write_bytes(data)
+        return folder / name
+
+    out = {}
+    for ca_name in ("ca", "other_ca"):
+        key = ec.generate_private_key(ec.SECP256R1())
+        out[ca_name] = (key, cert(ca_name, key, ca_name, key, True))
+        write(f"{ca_name}.pem", out[ca_name][1])
+    server_key = ec.generate_private_key(ec.SECP256R1())
+    sans = (x509.IPAddress(ipaddress.ip_address("127.0.0.1")), x509.DNSName("localhost"))
+    server = cert("robo-test-server", server_key, "ca", out["ca"][0], False, sans)
+    return {"ca": folder / "ca.pem", "other_ca": folder / "other_ca.pem", "cert": write("server.pem", server),
+            "key": write("server-key.pem", server_key)}
+
+
 def checkpoint(folder, name: str, features: dict, **values):
     from robo.train.checkpoint import save_checkpoint
 
@@ -36,10 +78,10 @@ def checkpoint(folder, name: str, features: dict, **values):
 class Running:
     """A PolicyServer on its own event loop thread (a port picked by the OS)."""
 
-    def __init__(self, checkpoint, port: int = 0, host: str = "127.0.0.1", **kw):
+    def __init__(self, checkpoint, port: int = 0, host: str = "127.0.0.1", service: dict | None = None, **kw):
         from robo.deploy.server import InferenceService, PolicyServer
 
-        self.server = PolicyServer(InferenceService(checkpoint), host, port, **kw)
+        self.server = PolicyServer(InferenceService(checkpoint, **(service or {})), host, port, **kw)
         self.loop = asyncio.new_event_loop()
         ready = threading.Event()
 
