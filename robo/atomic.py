@@ -84,6 +84,7 @@ def replace_dir(tmp: Path, dst: Path) -> None:
     `restore_dir`)."""
     fsync_tree(tmp)
     dst.parent.mkdir(parents=True, exist_ok=True)
+    restore_dir(dst)  # a crash in an earlier fallback left the only copy in .<name>.old
     if not dst.exists():
         os.replace(tmp, dst)
     elif exchange(tmp, dst):
@@ -101,11 +102,42 @@ def replace_dir(tmp: Path, dst: Path) -> None:
 
 
 def restore_dir(dst: Path) -> None:
-    """After a crash inside replace_dir's two-rename fallback: put the old folder back."""
+    """After a crash inside replace_dir's two-rename fallback: put the old folder back (replace_dir
+    and the dataset reader and writer call it before they touch `dst`)."""
+    dst = Path(dst)
     old = dst.with_name(f".{dst.name}.old")
     if old.is_dir() and not dst.exists():
         os.replace(old, dst)
         fsync_dir(dst.parent)
+
+
+def sibling(dst: Path, tag: str) -> Path:
+    """The hidden folder beside `dst` that this process builds a new `dst` in: `.<name>.<tag>-<pid>`."""
+    return Path(dst).with_name(f".{Path(dst).name}.{tag}-{os.getpid()}")
+
+
+def clean_siblings(dst: Path, tag: str) -> list[Path]:
+    """Remove the `sibling(dst, tag)` folders (and their lock files) that processes no longer running
+    left behind (a kill, a crash); a live process's stays. Returns what was removed."""
+    gone = []
+    for path in Path(dst).parent.glob(f".{Path(dst).name}.{tag}-*"):
+        pid = path.name.rsplit("-", 1)[-1]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
+        path.with_name(f".{path.name}.lock").unlink(missing_ok=True)
+        gone.append(path)
+    return gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: alive
+        return True
+    return True
 
 
 def exchange(a: Path, b: Path) -> bool:

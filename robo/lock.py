@@ -16,6 +16,7 @@ import json
 import os
 import socket
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -55,7 +56,10 @@ def holder(folder: str | Path) -> dict | None:
     return None
 
 
-_held: dict[Path, list] = {}  # lock file -> [fd, depth]: a process may re-enter its own lock
+# lock file -> [fd, depth, thread id]: the thread that holds a lock may re-enter it (a stage and the
+# writer it opens); another thread of the process is refused as another process would be
+_held: dict[Path, list] = {}
+_guard = threading.Lock()
 
 
 @contextlib.contextmanager
@@ -72,9 +76,18 @@ def writer_lock(folder: str | Path, what: str = "dataset") -> Iterator[Path]:
 
 def acquire(folder: str | Path, what: str = "dataset") -> Path:
     path = lock_path(folder)
-    if path in _held:
-        _held[path][1] += 1
-        return path
+    with _guard:
+        entry = _held.get(path)
+        if entry is not None:
+            if entry[2] != threading.get_ident():
+                raise RoboError(f"{what} {folder} is being written by another thread of this process "
+                                f"(pid {os.getpid()}); one writer at a time")
+            entry[1] += 1
+            return path
+        return _take(path, folder, what)
+
+
+def _take(path: Path, folder: str | Path, what: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
@@ -86,16 +99,17 @@ def acquire(folder: str | Path, what: str = "dataset") -> Path:
     doc = {"pid": os.getpid(), "host": socket.gethostname(), "command": _command(), "started": time.time()}
     os.ftruncate(fd, 0)
     os.pwrite(fd, json.dumps(doc).encode(), 0)
-    _held[path] = [fd, 1]
+    _held[path] = [fd, 1, threading.get_ident()]
     return path
 
 
 def release(path: Path) -> None:
-    entry = _held[path]
-    entry[1] -= 1
-    if entry[1] == 0:
-        del _held[path]
-        os.close(entry[0])  # releases the OS lock
+    with _guard:
+        entry = _held[path]
+        entry[1] -= 1
+        if entry[1] == 0:
+            del _held[path]
+            os.close(entry[0])  # releases the OS lock
 
 
 def _busy(folder: str | Path, what: str, fd: int) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -129,7 +130,22 @@ def codec_name(codec: str) -> str:
     return {"libsvtav1": "av1", "libaom-av1": "av1", "libx264": "h264", "h264": "h264"}.get(codec, codec)
 
 
+# a feature key that names a folder (videos/<key>/...): letters, digits, _ . - and no ".."
+PATH_KEY = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
+
+
+def check_path_keys(features: dict, where: str | Path) -> None:
+    """Each video feature's key becomes a folder under videos/: one that could name a path outside
+    the dataset (a '/', '..', a leading '.') is a one-line error naming it."""
+    for key, ft in features.items():
+        if isinstance(ft, dict) and ft.get("dtype") in ("video", "image") and (
+                not PATH_KEY.match(str(key)) or ".." in str(key)):
+            raise RoboError(f"{where}: feature key {key!r} cannot name a folder (videos/<key>/...): use letters, "
+                            "digits, '_', '.' and '-' only, without '..'")
+
+
 def check_version(info: dict, root: Path) -> None:
+    check_path_keys(info.get("features") or {}, Path(root) / INFO)
     version = str(info.get("codebase_version", "?"))
     if version.startswith("v2") or version.startswith("v1"):
         raise RoboError(

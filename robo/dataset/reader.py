@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
+from robo import atomic
 from robo.dataset import layout
 from robo.dataset import meta as mt
 from robo.errors import RoboError
@@ -19,6 +20,7 @@ class DatasetMeta:
 
     def __init__(self, root):
         self.root = Path(root)
+        atomic.restore_dir(self.root)  # a swap a crash cut short left the dataset in .<name>.old
         if not (self.root / layout.INFO).exists():
             if (self.root / "meta" / "episodes.jsonl").exists():
                 raise RoboError(f"{self.root}: a LeRobot v2.x dataset (meta/episodes.jsonl); convert it "

@@ -10,6 +10,7 @@ writer commits each episode atomically).
 from __future__ import annotations
 
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -41,7 +42,11 @@ def _json_safe(value):
 
 
 def open_writer(root: Path, env, rc):
-    """Create the dataset, or reopen it to append (record.resume), or replace it (record.overwrite)."""
+    """Create the dataset, or reopen it to append (record.resume), or start its replacement
+    (record.overwrite): that one is recorded beside it (`.<name>.record-<pid>`) and swapped in by
+    `finish` once every episode is saved, so a crash or Ctrl-C keeps the old dataset whole."""
+    from robo import atomic
+    from robo.dataset import layout
     from robo.dataset.writer import DatasetWriter
 
     info = root / "meta" / "info.json"
@@ -51,22 +56,39 @@ def open_writer(root: Path, env, rc):
         if not info.is_file():
             raise RoboError(f"record.resume=true: no dataset at {root} (no meta/info.json); record "
                             "without resume first")
-        writer = DatasetWriter.open(root, max_file_mb=rc.max_file_mb)
-        if writer.fps != env.fps or _shapes(writer.features) != _shapes(env.features):
-            writer.close()
+        recorded = layout.read_json(info)  # checked before the repair in open(): a refused resume changes nothing
+        if int(recorded.get("fps", -1)) != env.fps or _shapes(recorded.get("features", {})) != _shapes(env.features):
             raise RoboError(f"record.resume=true: {root} was recorded with other features or fps "
-                            f"({writer.fps} fps); resume with the env it was recorded with")
-        return writer
+                            f"({recorded.get('fps')} fps); resume with the env it was recorded with")
+        return DatasetWriter.open(root, max_file_mb=rc.max_file_mb)
+    target = root
     if root.exists() and any(root.iterdir()):
         if not rc.overwrite:
             raise RoboError(f"{root}: a dataset is already there; pass record.resume=true to add "
                             "episodes or record.overwrite=true to replace it")
         if not info.is_file():
             raise RoboError(f"record.overwrite=true: {root} is not a dataset (no meta/info.json); "
-                            "not deleting it")
-        shutil.rmtree(root)
-    return DatasetWriter.create(root, fps=env.fps, features=env.features, robot_type=env.robot_type,
+                            "not replacing it")
+        atomic.clean_siblings(root, "record")  # replacements a killed recording left
+        target = atomic.sibling(root, "record")
+        shutil.rmtree(target, ignore_errors=True)
+    return DatasetWriter.create(target, fps=env.fps, features=env.features, robot_type=env.robot_type,
                                 video_codec=str(rc.video_codec), max_file_mb=rc.max_file_mb)
+
+
+def finish(writer, root: Path, complete: bool) -> None:
+    """A replacement (record.overwrite) swaps in for the old dataset when it holds every episode; an
+    incomplete one goes, and the old dataset stays."""
+    from robo import atomic
+    from robo.lock import lock_path
+
+    if writer.root == root:
+        return
+    if complete:
+        atomic.replace_dir(writer.root, root)
+    else:
+        shutil.rmtree(writer.root, ignore_errors=True)
+    lock_path(writer.root).unlink(missing_ok=True)
 
 
 def _shapes(features: dict) -> dict:
@@ -127,10 +149,16 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
                         "(paths.raw_dataset); record the replay into another folder, e.g. "
                         "paths.raw_dataset=data/replayed")
     source = make_teleop(teleop, task, int(rc.seed))
-    from robo.lock import writer_lock
+    from robo.lock import acquire, release
 
-    with writer_lock(root, "dataset"):  # before overwrite deletes anything
+    held = acquire(root, "dataset")  # for the whole recording: an overwrite swaps its replacement in at the end
+    try:
         writer = open_writer(root, task, rc)
+    except BaseException:
+        release(held)
+        arm.disconnect()
+        task.close()
+        raise
     first = writer.num_episodes
     target = first + int(rc.episodes)
     instruction = str(env.task)
@@ -181,13 +209,25 @@ def record(env: TaskConfig, robot: RobotConfig, teleop: TeleopConfig, options: R
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        writer.close()  # drops an unsaved episode, waits for the encoder
-        arm.disconnect()
-        task.close()
+        # each step runs whatever the others do; an error here never hides the one that ended the loop
+        failure = sys.exc_info()[1]
+        complete = failure is None and not interrupted and writer.num_episodes >= target
+        cleanup = [writer.close, lambda: finish(writer, root, complete), arm.disconnect, task.close,
+                   lambda: release(held)]
+        errors = []
+        for step in cleanup:
+            try:
+                step()
+            except BaseException as exc:  # noqa: BLE001 - the next steps run all the same
+                errors.append(exc)
+        if errors and failure is None:
+            raise errors[0]
     wall = time.perf_counter() - wall0
     from robo.console import warn
 
-    if interrupted:
+    if interrupted and writer.root != root:
+        warn(f"interrupted: {root} kept as it was (record.overwrite replaces it only once every episode is saved)")
+    elif interrupted:
         warn(f"interrupted: kept {writer.num_episodes - first} new episodes in {root}")
     return {
         "episodes": writer.num_episodes - first,

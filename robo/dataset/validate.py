@@ -433,7 +433,10 @@ def validate(options: ValidateConfig, env: TaskConfig | None = None) -> dict:
     if options.clear_quarantine and (Path(options.dataset) / layout.QUARANTINE).exists():
         import shutil
 
-        shutil.rmtree(Path(options.dataset) / layout.QUARANTINE)
+        from robo.lock import writer_lock
+
+        with writer_lock(options.dataset, "dataset"):  # a repair writing it now fails this one instead
+            shutil.rmtree(Path(options.dataset) / layout.QUARANTINE)
         report["quarantine_cleared"] = True
     return report
 

@@ -3,7 +3,6 @@ videos (no video bytes duplicated). The new version is built beside `dst` and mo
 
 from __future__ import annotations
 
-import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -43,7 +42,8 @@ def write_version(src: DatasetMeta, dst, episodes: list[dict], tasks: list[str],
 def _write(src: DatasetMeta, dst: Path, episodes: list[dict], tasks: list[str], info: dict, stats: dict,
            rewrite_data: Callable[[str], pa.Table | None] | None, extras: dict[str, Any],
            merges: dict[str, list[tuple[str, int]]]) -> dict:
-    tmp = dst.with_name(f".{dst.name}.tmp-{os.getpid()}")
+    atomic.clean_siblings(dst, "tmp")  # what killed writes of this version left
+    tmp = atomic.sibling(dst, "tmp")
     if tmp.exists():
         shutil.rmtree(tmp)
     counts = {"linked": 0, "copied": 0, "rewritten": 0, "merged": 0}

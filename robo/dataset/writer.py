@@ -13,6 +13,7 @@ forward to its committed episodes (truncating data/video files, deleting unrefer
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -52,7 +53,10 @@ class _Encoder(threading.Thread):
         while True:
             kind, payload = self.q.get()
             try:
-                if kind == "stop":
+                if kind == "stop":  # files of an episode a failure cut short: closed, whatever state they are in
+                    for e in self.encoders.values():
+                        with contextlib.suppress(Exception):
+                            e.close()
                     return
                 if self.error is not None:
                     continue
@@ -135,6 +139,11 @@ class DatasetWriter:
             _unlock(lock)
             raise RoboError(f"{root}: exists and is not empty; delete it or resume with DatasetWriter.open")
         vid.encoder_options(video_codec, crf, gop)  # rejects unknown codecs early
+        try:
+            layout.check_path_keys(features, root)
+        except RoboError:
+            _unlock(lock)
+            raise
         for key, ft in features.items():
             if ft.get("dtype") == "image":
                 raise RoboError(f"feature {key!r}: dtype 'image' is not supported; use 'video'")
@@ -145,12 +154,13 @@ class DatasetWriter:
         root.mkdir(parents=True, exist_ok=True)
         info["robo"] = {"video_codec": video_codec, "crf": crf, "gop": gop}
         layout.write_json_atomic(root / layout.INFO, info)
-        return cls(root, info, video_codec, crf, gop, queue_frames, max_file_mb, lock)
+        return cls._locked(lock, root, info, video_codec, crf, gop, queue_frames, max_file_mb)
 
     @classmethod
     def open(cls, root, queue_frames: int = 64, max_file_mb: float | None = None) -> DatasetWriter:
         """Resume: repair an interrupted save, then append after the committed episodes."""
         root = Path(root)
+        atomic.restore_dir(root)  # a swap a crash cut short left the dataset in .<name>.old
         info = layout.read_json(root / layout.INFO)
         layout.check_version(info, root)
         lock = _lock(root)  # before the repair: it writes
@@ -166,8 +176,17 @@ class DatasetWriter:
             _unlock(lock)
             raise
         info = layout.read_json(root / layout.INFO)
-        return cls(root, info, codec, int(opts.get("crf", 30)), int(opts.get("gop", 2)), queue_frames, max_file_mb,
-                   lock)
+        return cls._locked(lock, root, info, codec, int(opts.get("crf", 30)), int(opts.get("gop", 2)), queue_frames,
+                           max_file_mb)
+
+    @classmethod
+    def _locked(cls, lock: Path, *args) -> DatasetWriter:
+        """The writer, holding `lock`; if building it fails, the lock goes with the error."""
+        try:
+            return cls(*args, lock=lock)
+        except BaseException:
+            _unlock(lock)
+            raise
 
     def _load_file_state(self) -> None:
         """Where the next episode goes: the last data/video files and what they already hold."""
@@ -315,6 +334,8 @@ class DatasetWriter:
             # The in-memory file state may be ahead of the disk now: refuse further use. The
             # committed episodes are intact; DatasetWriter.open repairs the rest.
             self._failed = f"saving episode {ep} failed ({type(exc).__name__}: {exc})"
+            if not isinstance(exc, Exception):  # Ctrl-C stays Ctrl-C: the caller's interrupt handling runs
+                raise
             raise RoboError(f"{self.root}: {self._failed}; the episodes saved before are intact: reopen the "
                             "dataset (record.resume=true) to repair it and go on") from exc
         self.episodes, self.tasks, self.total_frames = rows, tasks, start + n
@@ -392,26 +413,36 @@ class DatasetWriter:
         return (min(mb, self.max_file_mb) if self.max_file_mb else mb) * MB
 
     def _fault(self, step: str, ep: int) -> None:
-        """Test hook: ROBO_WRITER_CRASH_AFTER=<step>:<episode> kills the process there."""
-        import os
-        if os.environ.get("ROBO_WRITER_CRASH_AFTER") == f"{step}:{ep}":
-            import signal
-            os.kill(os.getpid(), signal.SIGKILL)
+        """A crash point of the crash tests (robo/faults.py: ROBO_TEST_FAULTS=writer.<step>:<episode>)."""
+        from robo.faults import crash
+
+        crash(f"writer.{step}", ep)
 
     # ------------------------------------------------------------------ close
     def close(self) -> None:
-        """Drop an unsaved episode, stop the encoder, remove staging files."""
+        """Drop an unsaved episode, stop the encoder, remove staging files, release the lock: every
+        step runs whatever the one before did (an encoder that failed on a full disk, say), and the
+        first failure is raised once all are done."""
         if self._closed:
             return
-        if self._timestamps and not self._failed:
-            self.discard_episode()
-        self._encoder.q.put(("stop", None))
-        self._encoder.join()
+        first: BaseException | None = None
+        steps = [self.discard_episode] if self._timestamps and not self._failed else []
+        steps += [self._stop_encoder, lambda: shutil.rmtree(self.root / layout.STAGING, ignore_errors=True)]
+        for step in steps:
+            try:
+                step()
+            except BaseException as exc:  # noqa: BLE001 - the next steps run all the same
+                first = first or exc
         self._closed = True
-        shutil.rmtree(self.root / layout.STAGING, ignore_errors=True)
         if self._lock is not None:
             _unlock(self._lock)
             self._lock = None
+        if first is not None:
+            raise first
+
+    def _stop_encoder(self) -> None:
+        self._encoder.q.put(("stop", None))
+        self._encoder.join()
 
     def __enter__(self) -> DatasetWriter:
         return self
@@ -506,7 +537,13 @@ class Quarantine:
 
     def __init__(self, root: Path):
         self.root = root
-        self.folder = root / layout.QUARANTINE / time.strftime("%Y%m%d-%H%M%S")
+        # to the microsecond, and never an existing one: two repairs never share a folder
+        stamp = time.strftime("%Y%m%d-%H%M%S") + f".{time.time_ns() // 1000 % 1_000_000:06d}"
+        folder, n = root / layout.QUARANTINE / stamp, 1
+        while folder.exists():
+            n += 1
+            folder = root / layout.QUARANTINE / f"{stamp}-{n}"
+        self.folder = folder
 
     def _target(self, path: Path) -> Path:
         target = self.folder / path.relative_to(self.root)

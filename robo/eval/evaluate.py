@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import multiprocessing as mp
-import os
 import shutil
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -111,7 +110,8 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
     probe.close()
     # Everything goes to a sibling folder swapped in on success: a failed eval leaves the
     # previous evaluation whole (metrics next to their own rollouts), never a mix.
-    final, out = out, out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    atomic.clean_siblings(out, "tmp")  # what killed evals left
+    final, out = out, atomic.sibling(out, "tmp")
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     try:

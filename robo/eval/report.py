@@ -77,12 +77,12 @@ def eval_pages(evaluations: Path, policies: list[str], folder: Path) -> list[str
     """`robo view`'s page of each policy's evaluation, as `folder/<policy>.html`. The pages link
     the rollouts in place (relative paths), so they are a few kB each. The folder is filled aside
     and swapped in: no page of a policy dropped from the list lingers."""
-    import os
     import shutil
 
     from robo.view.evaluation import eval_page
 
-    tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
+    atomic.clean_siblings(folder, "tmp")
+    tmp = atomic.sibling(folder, "tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     try:

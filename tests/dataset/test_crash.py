@@ -81,7 +81,7 @@ def test_sigkill_mid_episode(tmp_path):
 def test_sigkill_inside_save_is_repaired(tmp_path, step, kept):
     """A kill between the files of a save leaves the journal; open() rolls back or forward."""
     root = tmp_path / "ds"
-    proc = run_writer(root, saved=2, endless=False, env={"ROBO_WRITER_CRASH_AFTER": f"{step}:2"})
+    proc = run_writer(root, saved=2, endless=False, env={"ROBO_TEST_FAULTS": f"writer.{step}:2"})
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == -signal.SIGKILL and "SAVED" not in out
     assert (root / layout.JOURNAL).exists()
@@ -128,7 +128,7 @@ def test_a_repair_sets_aside_instead_of_deleting(tmp_path, step):
     from robo.dataset.validate import validate
 
     root = tmp_path / "ds"
-    proc = run_writer(root, saved=2, endless=False, env={"ROBO_WRITER_CRASH_AFTER": f"{step}:2"})
+    proc = run_writer(root, saved=2, endless=False, env={"ROBO_TEST_FAULTS": f"writer.{step}:2"})
     proc.communicate(timeout=120)
     w = DatasetWriter.open(root)
     w.close()

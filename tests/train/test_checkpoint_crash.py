@@ -35,7 +35,7 @@ def save(directory: Path, step: int, keep: int = 2, crash: str | None = None) ->
     path = os.pathsep.join([str(Path(__file__).parents[1]), os.environ.get("PYTHONPATH", "")])
     env = {**os.environ, "PYTHONPATH": path}
     if crash:
-        env["ROBO_CHECKPOINT_CRASH_AFTER"] = crash
+        env["ROBO_TEST_FAULTS"] = f"checkpoint.{crash}"
     return subprocess.run([sys.executable, "-c", SAVE, str(directory), str(step), str(keep)], env=env).returncode
 
 

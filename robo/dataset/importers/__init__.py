@@ -10,7 +10,6 @@ as it was. This module stays light (the config schema reads LAYOUTS).
 from __future__ import annotations
 
 import importlib
-import os
 import shutil
 import time
 from pathlib import Path
@@ -102,13 +101,8 @@ def _write(plan, out: Path, options, advance) -> int:
     from robo.dataset.writer import DatasetWriter
     from robo.lock import lock_path
 
-    # Folders a killed import left: never swapped in, and no import into `out` runs but this one
-    # (the caller holds its writer lock).
-    for stale in out.parent.glob(f".{out.name}.import-*"):
-        if stale.is_dir():
-            shutil.rmtree(stale, ignore_errors=True)
-            lock_path(stale).unlink(missing_ok=True)
-    tmp = out.with_name(f".{out.name}.import-{os.getpid()}")
+    atomic.clean_siblings(out, "import")  # folders a killed import left: never swapped in
+    tmp = atomic.sibling(out, "import")
     frames = 0
     try:
         with DatasetWriter.create(tmp, fps=plan.fps, features=plan.features, robot_type=plan.robot_type,

@@ -64,6 +64,36 @@ def read_info(root: Path) -> dict:
     return info
 
 
+TEMPLATE_FIELDS = {"data_path": {"episode_chunk", "episode_index"},
+                   "video_path": {"episode_chunk", "episode_index", "video_key"}}
+
+
+def _template(source: Path, info: dict, name: str, **fields) -> Path:
+    """info.json's path template `name` filled in: only its own fields, plain (no attribute, index or
+    conversion), and a result inside `source`; anything else is a one-line error naming the template."""
+    import string
+
+    where = f"{source / INFO}: {name} {info[name]!r}"
+    try:
+        parts = list(string.Formatter().parse(str(info[name])))
+    except ValueError as exc:
+        raise RoboError(f"{where}: not a path template ({exc})") from None
+    for _, field, spec, conversion in parts:
+        if field is None:
+            continue
+        if field not in TEMPLATE_FIELDS[name] or conversion or (spec and "{" in spec):
+            raise RoboError(f"{where}: uses {{{field}{'!' + conversion if conversion else ''}}}; a {name} names "
+                            f"only {', '.join(sorted(TEMPLATE_FIELDS[name]))}")
+    try:
+        rel = Path(str(info[name]).format(**fields))
+    except (ValueError, TypeError) as exc:
+        raise RoboError(f"{where}: cannot be filled in ({exc})") from None
+    path = (source / rel).resolve()
+    if rel.is_absolute() or ".." in rel.parts or not path.is_relative_to(source.resolve()):
+        raise RoboError(f"{where}: points outside the dataset folder ({rel})")
+    return source / rel
+
+
 def _video_size(ft: dict, key: str, path: Path) -> tuple[int, int]:
     """(height, width) of a video feature: its info block, else its shape read by its names."""
     extra = ft.get("info") or {}
@@ -86,6 +116,7 @@ def scan(source: Path, options) -> c.Plan:
     if options.fps is not None and int(options.fps) != fps:
         raise RoboError(f"{info_path}: fps is {fps}, import.fps={options.fps}; a v2.1 folder keeps its own "
                         "(leave import.fps=null)")
+    layout.check_path_keys(info["features"], info_path)  # video keys fill video_path's {video_key}
     videos = [k for k, ft in info["features"].items() if ft.get("dtype") == "video"]
     cameras = c.pick_cameras([camera_name(k) for k in videos], options.cameras, str(info_path))
     renamed = {k: image_key(cameras[camera_name(k)]) for k in videos if camera_name(k) in cameras}
@@ -115,7 +146,7 @@ def scan(source: Path, options) -> c.Plan:
     for row in rows:
         ep, length = int(row["episode_index"]), int(row["length"])
         chunk = ep // int(info["chunks_size"])
-        data = source / info["data_path"].format(episode_chunk=chunk, episode_index=ep)
+        data = _template(source, info, "data_path", episode_chunk=chunk, episode_index=ep)
         if not data.is_file():
             raise RoboError(f"{data}: missing (episode {ep} of meta/episodes.jsonl)")
         try:
@@ -129,7 +160,7 @@ def scan(source: Path, options) -> c.Plan:
             raise RoboError(f"{data}: {meta.num_rows} rows, meta/episodes.jsonl says length {length}")
         mp4s = {}
         for key, new in renamed.items():
-            mp4 = source / info["video_path"].format(episode_chunk=chunk, video_key=key, episode_index=ep)
+            mp4 = _template(source, info, "video_path", episode_chunk=chunk, video_key=key, episode_index=ep)
             if not mp4.is_file():
                 raise RoboError(f"{mp4}: missing (episode {ep}, {key})")
             mp4s[new] = mp4

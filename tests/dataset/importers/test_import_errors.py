@@ -183,3 +183,31 @@ def test_cli_errors_are_one_line(project, tmp_path):
     r = robo("import", f"import.source={tmp_path}", "import.layout=lerbot_v21", "tracking=off", cwd=project)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "import.layout=lerbot_v21: unknown layout 'lerbot_v21' (did you mean 'lerobot_v21'?)" in r.stderr
+
+
+@pytest.mark.parametrize(("key", "value", "says"), [
+    ("data_path", "../outside/episode_{episode_index:06d}.parquet", "points outside the dataset folder"),
+    ("data_path", "/etc/episode_{episode_index:06d}.parquet", "points outside the dataset folder"),
+    ("data_path", "data/{episode_index.__class__}.parquet", r"uses \{episode_index.__class__\}"),
+    ("data_path", "data/{episode_index!r}.parquet", r"uses \{episode_index!r\}"),
+    ("data_path", "data/{secret}.parquet", r"uses \{secret\}; a data_path names only episode_chunk, episode_index"),
+    ("video_path", "videos/{video_key}/../../../x/{episode_index}.mp4", "points outside the dataset folder"),
+    ("video_path", "videos/{video_key[0]}/{episode_index}.mp4", r"uses \{video_key\[0\]\}"),
+])
+def test_v21_path_templates_from_info_json_cannot_leave_the_folder(tmp_path, key, value, says):
+    """info.json's templates become paths: only their own fields, plainly, and inside the folder."""
+    write_v21(tmp_path / "v21", lengths=(4,))
+    info_path = tmp_path / "v21" / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    info_path.write_text(json.dumps({**info, key: value}))
+    message = fails(tmp_path / "v21", says, tmp_path)
+    assert f"{key} {value!r}" in message
+
+
+def test_v21_video_key_that_could_name_a_path_is_refused(tmp_path):
+    write_v21(tmp_path / "v21", lengths=(4,))
+    info_path = tmp_path / "v21" / "meta" / "info.json"
+    info = json.loads(info_path.read_text())
+    info["features"]["observation.images/../../x"] = info["features"].pop("observation.images.top")
+    info_path.write_text(json.dumps(info))
+    fails(tmp_path / "v21", r"feature key 'observation.images/../../x' cannot name a folder", tmp_path)
