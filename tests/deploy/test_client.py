@@ -56,11 +56,12 @@ def test_an_async_episode_never_waits_once_running(serving, robot_cfg):
     log = drive(arm, channel, meta, LoopOptions(fps=env.fps, seed=5))
     channel.close()
     assert len(log.actions) == env.max_steps and log.requests >= len(log.actions) // meta["chunk_length"]
-    # untrained: it never reaches the goal, so all 180 ticks run; a tick or two may be lost to a
-    # scheduler hiccup on a loaded 2-core machine (server and client share one process here).
-    # The first reply also pays the model's first, cold inference: it arrives within a chunk's time.
+    # untrained: it never reaches the goal, so all 180 ticks run. Measured over 8 runs on the 2-core
+    # machine with the whole CI suite running beside it: held 0, 0, 0, 1, 0, 0, 0, 2 ticks (a
+    # scheduler hiccup; server and client share one process here) and the first reply, which pays the
+    # model's cold first inference, after 1-3 ticks. A sync client holds ~3 ticks per chunk (below).
     assert log.held_steps <= 3, log.held_steps
-    assert log.startup_ticks < meta["chunk_length"], (log.startup_ticks, meta["chunk_length"])
+    assert log.startup_ticks <= 4, (log.startup_ticks, meta["chunk_length"])
 
 
 def test_a_killed_server_the_arm_holds_then_resumes_with_a_new_one(ckpt, robot_cfg):
