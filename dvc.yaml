@@ -8,6 +8,7 @@ stages:
     deps:
       - stages/calibrate.py
       - robo/atomic.py
+      - robo/secrets.py
       - robo/dataset
       - robo/env
       - robo/robot
@@ -24,6 +25,8 @@ stages:
       - ${paths.calibration}
       - stages/record.py
       - robo/atomic.py
+      - robo/secrets.py
+      - robo/faults.py
       - robo/dataset
       - robo/env
       - robo/robot
@@ -43,6 +46,8 @@ stages:
       - ${paths.calibration}
       - stages/validate.py
       - robo/atomic.py
+      - robo/secrets.py
+      - robo/faults.py
       - robo/dataset
       - robo/env
       - robo/robot
@@ -61,6 +66,8 @@ stages:
       - ${paths.validation}
       - stages/annotate.py
       - robo/atomic.py
+      - robo/secrets.py
+      - robo/faults.py
       - robo/dataset
     params:
       - annotate
@@ -73,6 +80,8 @@ stages:
       - ${paths.annotated_dataset}
       - stages/stats.py
       - robo/atomic.py
+      - robo/secrets.py
+      - robo/faults.py
       - robo/dataset
     params:
       - stats
@@ -93,6 +102,8 @@ stages:
         - ${paths.dataset}
         - stages/train.py
         - robo/atomic.py
+        - robo/secrets.py
+        - robo/faults.py
         - robo/dataset
         - robo/policy
         - robo/train
@@ -123,6 +134,8 @@ stages:
         - ${paths.calibration}
         - stages/eval.py
         - robo/atomic.py
+        - robo/secrets.py
+        - robo/faults.py
         - robo/dataset
         - robo/env
         - robo/eval
@@ -147,6 +160,7 @@ stages:
       - ${paths.evaluations}
       - stages/report.py
       - robo/atomic.py
+      - robo/secrets.py
       - robo/eval
       - robo/provenance.py
       - robo/view
@@ -190,6 +204,8 @@ stages:
         - ${paths.calibration}
         - stages/deploy.py
         - robo/atomic.py
+        - robo/secrets.py
+        - robo/faults.py
         - robo/dataset
         - robo/deploy
         - robo/env

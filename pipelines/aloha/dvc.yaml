@@ -7,6 +7,7 @@ stages:
     deps:
     - ../../stages/calibrate.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
     - ../../robo/dataset
     - ../../robo/env
     - ../../robo/robot
@@ -22,6 +23,8 @@ stages:
     - ../../${paths.calibration}
     - ../../stages/record.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
+    - ../../robo/faults.py
     - ../../robo/dataset
     - ../../robo/env
     - ../../robo/robot
@@ -40,6 +43,8 @@ stages:
     - ../../${paths.calibration}
     - ../../stages/validate.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
+    - ../../robo/faults.py
     - ../../robo/dataset
     - ../../robo/env
     - ../../robo/robot
@@ -56,6 +61,8 @@ stages:
     - ../../${paths.validation}
     - ../../stages/annotate.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
+    - ../../robo/faults.py
     - ../../robo/dataset
     outs:
     - ../../${paths.annotated_dataset}
@@ -67,6 +74,8 @@ stages:
     - ../../${paths.annotated_dataset}
     - ../../stages/stats.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
+    - ../../robo/faults.py
     - ../../robo/dataset
     outs:
     - ../../${paths.dataset}
@@ -80,6 +89,8 @@ stages:
       - ../../${paths.dataset}
       - ../../stages/train.py
       - ../../robo/atomic.py
+      - ../../robo/secrets.py
+      - ../../robo/faults.py
       - ../../robo/dataset
       - ../../robo/policy
       - ../../robo/train
@@ -106,6 +117,8 @@ stages:
       - ../../${paths.calibration}
       - ../../stages/eval.py
       - ../../robo/atomic.py
+      - ../../robo/secrets.py
+      - ../../robo/faults.py
       - ../../robo/dataset
       - ../../robo/env
       - ../../robo/eval
@@ -129,6 +142,7 @@ stages:
     - ../../${paths.evaluations}
     - ../../stages/report.py
     - ../../robo/atomic.py
+    - ../../robo/secrets.py
     - ../../robo/eval
     - ../../robo/provenance.py
     - ../../robo/view
@@ -162,6 +176,8 @@ stages:
       - ../../${paths.calibration}
       - ../../stages/deploy.py
       - ../../robo/atomic.py
+      - ../../robo/secrets.py
+      - ../../robo/faults.py
       - ../../robo/dataset
       - ../../robo/deploy
       - ../../robo/env

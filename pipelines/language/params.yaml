@@ -238,7 +238,7 @@ deploy:
   tls_key_file: null
   tls_ca_file: null
   max_frame_mb: 16.0
-  max_connections: 8
+  max_connections: 16
   max_instruction_chars: 1000
   mode: async
   chunk_threshold: 0.5
