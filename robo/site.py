@@ -156,6 +156,10 @@ def results_pages(root: Path) -> dict[str, str | bytes]:
              *_table(["pipeline", "policies: success"], [
                  [f"[{n}]({n}.md)", ", ".join(f"{p} {_pct(m.get('success_rate'))}" for p, m in json.loads(
                      (f / "reports" / "report" / "metrics.json").read_text()).items())] for n, f in found.items()])]
+    missing = sorted(f.name for f in (root / "pipelines").glob("*/") if f.name not in found)
+    if missing:  # said plainly, so no figure of theirs reads as a committed result
+        index += ["", f"Not committed yet: {', '.join(f'`pipelines/{n}`' for n in missing)} (no `reports/` in the "
+                  "repository; their figures in the experiment notes are marked \"not committed\")."]
     pages["docs/results/index.md"] = "\n".join(index)
     for name, folder in found.items():
         text, files = results_page(root, name, folder)

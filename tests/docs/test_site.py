@@ -147,3 +147,15 @@ def test_the_stage_tables_match_the_stages(page):
         assert command == f"`robo {name}`"
         assert [r.strip("` ") for r in reads.split(",")] == stage.params, name
         assert [w.split(":")[0].strip("` ").removeprefix("paths.") for w in writes.split(";")] == stage.outputs, name
+
+
+def test_the_results_index_names_every_pipeline_without_committed_results():
+    from robo.site import pipelines, results_pages
+
+    index = results_pages(ROOT)["docs/results/index.md"]
+    found = pipelines(ROOT)
+    for folder in sorted((ROOT / "pipelines").glob("*/")):
+        if folder.name in found:
+            assert f"[{folder.name}]({folder.name}.md)" in index
+        else:
+            assert f"`pipelines/{folder.name}`" in index.split("Not committed yet:")[1], folder.name
