@@ -178,14 +178,20 @@ def spread_page(root: Path) -> dict[str, str]:
     if not runs:
         return {}
     configs = [f"{r['threads']} thread{'s' if r['threads'] > 1 else ''}, {r['kernels']}" for r in runs]
+    figures: dict[str, dict[str, None]] = {}  # every run's figures and quantities, in order of appearance
+    bounds: dict[str, str] = {}
+    for r in runs:  # a later file's summary of a bound wins: files sort by name, t1-* before t2-*
+        for name, quantities in r["figures"].items():
+            figures.setdefault(name, {}).update(dict.fromkeys(quantities))
+        bounds |= r["bounds"]
     rows = []
-    for name in runs[0]["figures"]:
-        for quantity in runs[0]["figures"][name]:
+    for name, quantities in figures.items():
+        for quantity in quantities:
             cells = []
             for r in runs:
                 v = r["figures"].get(name, {}).get(quantity)
                 cells.append(f"{min(v):.2f}–{max(v):.2f} ({sum(v) / len(v):.2f})" if v else "–")
-            rows.append([f"`{name}`", quantity, *cells, runs[0]["bounds"].get(name, "")])
+            rows.append([f"`{name}`", quantity, *cells, bounds.get(name, "")])
     seeds = " ".join(str(s) for s in runs[0]["seeds"])
     return {"docs/reference/learning-spread.md": "\n".join([
         NOTE.format(source=f"{SPREAD}/*.json"), "",

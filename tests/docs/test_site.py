@@ -159,3 +159,21 @@ def test_the_results_index_names_every_pipeline_without_committed_results():
             assert f"[{folder.name}]({folder.name}.md)" in index
         else:
             assert f"`pipelines/{folder.name}`" in index.split("Not committed yet:")[1], folder.name
+
+
+def test_the_spread_page_shows_every_runs_figures_and_the_newest_bounds(tmp_path):
+    from robo.site import SPREAD, spread_page
+
+    folder = tmp_path / SPREAD
+    folder.mkdir(parents=True)
+    old = {"threads": 1, "kernels": "AVX2", "seeds": [0, 1], "figures": {"a": {"x": [0.5, 0.7]}},
+           "bounds": {"a": "x > 0.1 (old)"}}
+    new = {"threads": 2, "kernels": "DEFAULT", "seeds": [0, 1], "figures": {"a": {"x": [0.6, 0.8], "y": [1.0, 3.0]},
+                                                                             "b": {"z": [0.0, 0.2]}},
+           "bounds": {"a": "mean x > 0.2", "b": "z < 0.5"}}
+    (folder / "t1-avx2.json").write_text(json.dumps(old))
+    (folder / "t2-default.json").write_text(json.dumps(new))
+    page = spread_page(tmp_path)["docs/reference/learning-spread.md"]
+    assert "| `a` | x | 0.50–0.70 (0.60) | 0.60–0.80 (0.70) | mean x > 0.2 |" in page
+    assert "| `a` | y | – | 1.00–3.00 (2.00) | mean x > 0.2 |" in page
+    assert "| `b` | z | – | 0.00–0.20 (0.10) | z < 0.5 |" in page and "2 threads, DEFAULT" in page
