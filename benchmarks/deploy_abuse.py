@@ -46,21 +46,24 @@ def make_checkpoint(folder: Path, policy: str) -> Path:
     return folder
 
 
-def serve(checkpoint: str, ports, max_frame_bytes: int) -> None:
+def serve(checkpoint: str, ports, max_frame_bytes: int, workers: int) -> None:
     import asyncio
 
     import torch
 
     from robo.deploy.server import InferenceService, PolicyServer
+    from robo.deploy.workers import WorkerPool
 
     torch.set_num_threads(1)
-    server = PolicyServer(InferenceService(checkpoint), "127.0.0.1", 0, max_frame_bytes=max_frame_bytes)
+    pool = WorkerPool(checkpoint, workers, threads=1) if workers > 1 else None
+    server = PolicyServer(InferenceService(checkpoint), "127.0.0.1", 0, max_frame_bytes=max_frame_bytes,
+                          workers=pool)
 
     async def main():
         ready = asyncio.Event()
         task = asyncio.create_task(server.serve(ready))
         await ready.wait()
-        ports.put(server.port)
+        ports.put((server.port, pool.pids() if pool else []))
         await task
 
     asyncio.run(main())
@@ -157,18 +160,19 @@ def hostile(kind: str, port: int, seconds: float, seed: int, counts) -> None:
     counts.put((kind, sent, answered, closed))
 
 
-def one_run(checkpoint: Path, seconds: float, fps: float) -> dict:
+def one_run(checkpoint: Path, seconds: float, fps: float, kinds: list[str] = HOSTILE, workers: int = 1) -> dict:
     ctx = mp.get_context("spawn")
     ports = ctx.Queue()
-    server = ctx.Process(target=serve, args=(str(checkpoint), ports, 2**20), daemon=True)
+    server = ctx.Process(target=serve, args=(str(checkpoint), ports, 2**20, workers))  # it has children
     server.start()
-    port = ports.get(timeout=120)
+    port, pids = ports.get(timeout=300)
+    pids = [server.pid, *pids]
     try:
         alone = good_client(port, seconds, fps)
-        rss0 = rss_mib(server.pid)
+        rss0 = sum(rss_mib(p) for p in pids)
         counts = ctx.Queue()
         attackers = [ctx.Process(target=hostile, args=(k, port, seconds + 2, i, counts), daemon=True)
-                     for i, k in enumerate(HOSTILE)]
+                     for i, k in enumerate(kinds)]
         for a in attackers:
             a.start()
         time.sleep(2)  # the attack running before the good client measures
@@ -181,7 +185,7 @@ def one_run(checkpoint: Path, seconds: float, fps: float) -> dict:
             t = traffic.setdefault(kind, [0, 0, 0])
             t[0], t[1], t[2] = t[0] + sent, t[1] + answered, t[2] + closed
         alive = server.is_alive()
-        rss1 = rss_mib(server.pid) if alive else float("nan")
+        rss1 = sum(rss_mib(p) for p in pids) if alive else float("nan")
     finally:
         server.kill()
         server.join()
@@ -196,16 +200,20 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--fps", type=float, default=30.0, help="the good client's request rate (obstacle's)")
     ap.add_argument("--policy", default="diffusion")
+    ap.add_argument("--hostile", nargs="*", default=HOSTILE, choices=sorted(set(HOSTILE)),
+                    help="the hostile connections (default: all 8); e.g. --hostile flood to isolate one")
+    ap.add_argument("--workers", type=int, default=1, help="deploy.workers: inference processes (1: a thread)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         ckpt = make_checkpoint(Path(tmp) / "ckpt", args.policy)
-        runs = [one_run(ckpt, args.seconds, args.fps) for _ in range(args.repeats)]
+        runs = [one_run(ckpt, args.seconds, args.fps, args.hostile, args.workers) for _ in range(args.repeats)]
     med = {k: statistics.median(r[k] for r in runs) for k in ("ratio_p95", "rss_growth_mib")}
     for key in ("alone", "attacked"):
         med[key] = {m: statistics.median(r[key][m] for r in runs) for m in ("p50", "p95", "n")}
-    print(f"policy {args.policy}, {args.repeats} runs of {args.seconds:.0f} s, good client at {args.fps:.0f} Hz, "
-          f"{len(HOSTILE)} hostile connections ({', '.join(sorted(set(HOSTILE)))})")
+    print(f"policy {args.policy}, {args.workers} inference worker(s), {args.repeats} runs of {args.seconds:.0f} s, "
+          f"good client at {args.fps:.0f} Hz, "
+          f"{len(args.hostile)} hostile connections ({', '.join(sorted(set(args.hostile)))})")
     print("| | p50 round trip | p95 round trip | requests |")
     print("|---|---:|---:|---:|")
     for key in ("alone", "attacked"):

@@ -8,6 +8,7 @@ tls_key_file: null
 tls_ca_file: null              # run: connect over wss://, trusting this CA bundle
 max_frame_mb: 16.0
 max_connections: 16
+workers: 1                    # serve: inference processes (a CPU server for several robots: its cores)
 max_instruction_chars: 1000
 mode: async
 chunk_threshold: 0.5

@@ -203,6 +203,7 @@ deploy:
   tls_ca_file: null
   max_frame_mb: 16.0
   max_connections: 16
+  workers: 1
   max_instruction_chars: 1000
   mode: async
   chunk_threshold: 0.5

@@ -26,6 +26,8 @@ class DeployConfig(Schema):
     max_frame_mb: float = param("largest frame the server accepts", min=0.01)
     max_connections: int = param("serve: connections at once; the next is refused (HTTP 503) until one closes",
                                  min=1)
+    workers: int = param("serve: inference processes, each with its own copy of the policy, so connections' "
+                         "requests run at once on separate cores; 1: one inference thread in the server", min=1)
     max_instruction_chars: int = param("serve: the longest instruction (`task` / `prompt`) a request may carry; "
                                        "longer ones get an error frame", min=1)
     mode: str = param("async (request ahead, never wait) | sync (wait for each chunk: the baseline)",

@@ -3,10 +3,12 @@ robo's asynchronous extension (see protocol.py).
 
 Each connection is its own coroutine and handles one request at a time: it reads a frame, checks it
 in the event loop (sizes, keys, dtypes, shapes, the instruction's length, every robo.* field), then
-queues it for the one inference thread. So a client holds at most one place in that queue, and
-requests from many connections are served in turn: a flooding or malformed client delays only its
-own replies. Frames are capped in size, connections in number (`max_connections`); errors are
-answered with `error: <code>: <message>` frames (what went wrong inside goes to the server's log).
+hands it to the one inference thread, which serves next the connection that has had the least of it
+lately (fair.py): a client flooding valid requests takes only the time the others leave idle. Each
+bad frame is answered with an `error: <code>: <message>` frame (what went wrong inside goes to the
+server's log) and makes that connection wait before its next frame is read, doubling per bad frame in
+a row, so junk costs the event loop little. Frames are capped in size, connections in number
+(`max_connections`).
 Bound to 127.0.0.1 unless a token is given; the token is checked as openpi's clients send it
 (`Authorization: Api-Key <token>`), in constant time; with a certificate the server speaks wss://.
 """
@@ -16,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import hmac
 import http
+import os
 import ssl
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -26,10 +29,12 @@ import numpy as np
 from websockets.exceptions import ConnectionClosed
 
 from robo.deploy import protocol
+from robo.deploy.fair import FairScheduler
 from robo.errors import RoboError
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 MAX_STRIKES = 16  # error frames in a row before the server closes that connection (1008)
+BACKOFF_S, BACKOFF_MAX_S = 0.002, 0.1  # the wait after the first bad frame in a row, and the most
 INT_FIELDS = ("robo.timestep", "robo.id", "robo.seed")
 
 
@@ -172,7 +177,7 @@ class PolicyServer:
     def __init__(self, service: InferenceService, host: str = "127.0.0.1", port: int = 8000,
                  token: str | None = None, max_frame_bytes: int = protocol.MAX_FRAME_BYTES,
                  extra_latency_ms: float = 0.0, tls: ssl.SSLContext | None = None, max_connections: int = 16,
-                 log=None):
+                 log=None, workers=None):
         if host not in LOOPBACK and not token:
             raise RoboError(f"deploy.host={host} reaches beyond this machine: give the server a token (export it "
                             "in $ROBO_DEPLOY_TOKEN, deploy.token_env, or put it in deploy.token_file; clients send "
@@ -180,10 +185,15 @@ class PolicyServer:
         self.service, self.host, self.port, self.token = service, host, port, token
         self.max_frame_bytes, self.extra_latency_s = max_frame_bytes, extra_latency_ms / 1000.0
         self.tls, self.max_connections = tls, max_connections
-        self.pool = ThreadPoolExecutor(1, thread_name_prefix="robo-infer")
+        # in this process, one inference thread (torch's Python code holds the GIL: two would only slow
+        # each other); with a WorkerPool, one thread per worker process, each waiting on its pipe
+        slots = len(workers.procs) if workers is not None else 1
+        self.workers = workers
+        self.pool = ThreadPoolExecutor(slots, thread_name_prefix="robo-infer")
+        self.scheduler = FairScheduler(self.pool, workers.run if workers is not None else service.run, slots)
         self.meta = protocol.pack(service.metadata())
         self.served = self.refused = self.errors = 0
-        self.open = 0
+        self.open = self.connections = 0
         self.log = log or (lambda message: None)
 
     def _authorise(self, connection, request):
@@ -203,13 +213,14 @@ class PolicyServer:
     async def _connection(self, ws) -> None:
         loop = asyncio.get_running_loop()
         self.open += 1
-        strikes = 0
+        self.connections += 1
+        conn, strikes = self.connections, 0
         try:
             await ws.send(self.meta)
             async for frame in ws:
                 try:
                     checked = self.service.validate(protocol.unpack(frame))
-                    reply = await loop.run_in_executor(self.pool, self.service.run, checked)
+                    reply = await self.scheduler.submit(conn, checked)
                 except protocol.ProtocolError as exc:
                     self.errors += 1
                     strikes += 1
@@ -217,6 +228,7 @@ class PolicyServer:
                     if strikes >= MAX_STRIKES:  # a client that only sends junk costs the others; it goes
                         await ws.close(1008, f"{MAX_STRIKES} bad requests in a row")
                         return
+                    await asyncio.sleep(min(BACKOFF_MAX_S, BACKOFF_S * 2 ** (strikes - 1)))
                     continue
                 except Exception as exc:  # noqa: BLE001 - one request's failure is that client's error frame
                     self.errors += 1
@@ -234,6 +246,7 @@ class PolicyServer:
             pass  # the client went (a reset, a dropped network): nothing to answer, nothing to log
         finally:
             self.open -= 1
+            self.scheduler.forget(conn)
 
     async def serve(self, ready: asyncio.Event | None = None, stop: asyncio.Event | None = None) -> None:
         from websockets.asyncio.server import serve
@@ -260,8 +273,14 @@ def server_from(checkpoint: str | Path, options) -> PolicyServer:
              "server deploy.tls_cert_file and deploy.tls_key_file")
     service = InferenceService(checkpoint, rtc_guidance=options.rtc_guidance,
                                max_instruction_chars=options.max_instruction_chars)
+    workers = None
+    if options.workers > 1:
+        from robo.deploy.workers import WorkerPool
+
+        workers = WorkerPool(checkpoint, options.workers, rtc_guidance=options.rtc_guidance,
+                             threads=max(1, (os.cpu_count() or 1) // options.workers))
     return PolicyServer(service, options.host, options.port, token, int(options.max_frame_mb * 2**20),
-                        options.extra_latency_ms, tls, options.max_connections, log=warn)
+                        options.extra_latency_ms, tls, options.max_connections, log=warn, workers=workers)
 
 
 def serve(checkpoint: str | Path, options) -> dict[str, Any]:
@@ -287,4 +306,7 @@ def serve(checkpoint: str | Path, options) -> dict[str, Any]:
         asyncio.run(main())
     except KeyboardInterrupt:
         pass
+    finally:
+        if server.workers is not None:
+            server.workers.close()
     return {"requests_served": server.served, "requests_refused": server.errors, "connections_refused": server.refused}

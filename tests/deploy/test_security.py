@@ -193,16 +193,23 @@ def test_a_connection_that_only_sends_junk_is_closed_and_the_next_one_served(ser
     from websockets.exceptions import ConnectionClosed
     from websockets.sync.client import connect
 
-    from robo.deploy.server import MAX_STRIKES
+    from robo.deploy.server import BACKOFF_MAX_S, BACKOFF_S, MAX_STRIKES
 
     server = serving("bc")
     with connect(f"ws://127.0.0.1:{server.port}") as ws:
         ws.recv()
+        t0 = time.monotonic()
         for _ in range(MAX_STRIKES - 1):  # one short of the limit, then a good request resets the count
             ws.send(b"junk")
             assert ws.recv().startswith("error: bad_frame: ")
         ws.send(protocol.pack(obs()))
         assert isinstance(ws.recv(), bytes)
+        # each bad frame in a row made the next read wait twice as long (junk is slowed to a trickle)
+        waits = sum(min(BACKOFF_MAX_S, BACKOFF_S * 2 ** k) for k in range(MAX_STRIKES - 1))
+        assert time.monotonic() - t0 >= waits > 0.5
+        t0 = time.monotonic()
+        ws.send(protocol.pack(obs()))
+        assert isinstance(ws.recv(), bytes) and time.monotonic() - t0 < BACKOFF_MAX_S  # reset: no wait
         for _ in range(MAX_STRIKES):
             ws.send(b"junk")
             assert ws.recv().startswith("error: bad_frame: ")
@@ -218,7 +225,7 @@ def test_an_inference_failure_says_internal_and_keeps_its_details_in_the_servers
     logged = []
     server = Running(ckpt["bc"], log=logged.append)
     try:
-        server.server.service.run = lambda checked: (_ for _ in ()).throw(RuntimeError("secret internals"))
+        server.server.scheduler.work = lambda checked: (_ for _ in ()).throw(RuntimeError("secret internals"))
         client = PolicyClient("127.0.0.1", server.port)
         client.connect()
         with pytest.raises(ServerError) as err:

@@ -120,20 +120,40 @@ def test_a_thousand_malformed_frames_never_stall_a_good_client(serving):
              "missing": lambda: protocol.pack({"observation.state": frame["observation.state"]}),
              "not a map": lambda: msgpack.packb([1, 2, 3]), "text": lambda: "hello"}
     rss0 = rss_mb()
-    answered = closed = 0
-    ws = connect(f"ws://127.0.0.1:{server.port}", max_size=None, legacy=True)
-    ws.recv()
-    for i in range(1000):
-        kind = list(kinds)[i % len(kinds)] if i % 50 else "oversize"
-        try:
-            ws.send(rnd.randbytes(2**20 + 10) if kind == "oversize" else kinds[kind]())
-            reply = ws.recv(timeout=10)
-            assert isinstance(reply, str) and reply.startswith("error"), (kind, reply)
-            answered += 1
-        except Exception:  # noqa: BLE001 - the server closed this connection: open another
-            closed += 1
-            ws = connect(f"ws://127.0.0.1:{server.port}", max_size=None, legacy=True)
-            ws.recv()
+    counts, lock = {"answered": 0, "closed": 0, "wrong": []}, threading.Lock()
+
+    def hostile(first: int) -> None:
+        # 125 of the thousand on a connection of its own: the server makes each bad frame in a row
+        # wait longer, so one connection sending them all would take a minute
+        ws = connect(f"ws://127.0.0.1:{server.port}", max_size=None, legacy=True)
+        ws.recv()
+        for i in range(first, 1000, 8):
+            kind = list(kinds)[i % len(kinds)] if i % 50 else "oversize"
+            with lock:
+                data = rnd.randbytes(2**20 + 10) if kind == "oversize" else kinds[kind]()
+            try:
+                ws.send(data)
+                reply = ws.recv(timeout=10)
+            except Exception:  # noqa: BLE001 - the server closed this connection: open another
+                outcome = "closed"
+                ws = connect(f"ws://127.0.0.1:{server.port}", max_size=None, legacy=True)
+                ws.recv()
+            else:
+                outcome = "answered" if isinstance(reply, str) and reply.startswith("error") else "wrong"
+            with lock:
+                if outcome == "wrong":
+                    counts["wrong"].append((kind, reply))
+                else:
+                    counts[outcome] += 1
+        ws.close()
+
+    attackers = [threading.Thread(target=hostile, args=(k,)) for k in range(8)]
+    for a in attackers:
+        a.start()
+    for a in attackers:
+        a.join(120)
+    answered, closed = counts["answered"], counts["closed"]
+    assert not counts["wrong"], counts["wrong"][:3]
     slow = [socket.create_connection(("127.0.0.1", server.port)) for _ in range(5)]  # never finish a handshake
     for s in slow:
         s.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n")
