@@ -298,7 +298,8 @@ def serve(checkpoint: str | Path, options) -> dict[str, Any]:
         scheme = "wss" if server.tls else "ws"
         console.print(f"serving {meta['policy']} ({checkpoint}, step {meta['robo']['step']}) at "
                       f"{scheme}://{server.host}:{server.port}; chunk {meta['chunk_length']}, real-time chunking "
-                      f"{'yes' if service.rtc else 'no'}{'; token required' if server.token else ''}; Ctrl-C stops",
+                      f"{'yes' if service.rtc else 'no'}{'; token required' if server.token else ''}"
+                      f"{f'; {options.workers} inference workers' if server.workers else ''}; Ctrl-C stops",
                       soft_wrap=True)  # one line: the address is copied and parsed
         await task
 
