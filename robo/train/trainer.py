@@ -143,11 +143,6 @@ def _quiet_lightning() -> None:
     warnings.filterwarnings("ignore", message=".*does not have many workers.*")
 
 
-def _devices(value: str):
-    value = str(value)
-    return int(value) if value.lstrip("-").isdigit() else value
-
-
 def _deterministic(on: bool) -> None:
     # deterministic kernels wherever torch has them, a warning (not a crash) where not
     torch.use_deterministic_algorithms(on, warn_only=True)
@@ -180,7 +175,7 @@ def policy_steps(steps: int, pcfg: PolicyConfig) -> int:
 
 def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir, dataset_info, metrics_file,
          curve_file, show_progress, val_dataset) -> dict[str, Any]:
-    from lightning.fabric import Fabric
+    from robo.train import devices
 
     pcfg, out_dir = policy_config(policy), Path(out_dir)
     options = dataclasses.replace(options, steps=policy_steps(options.steps, pcfg))
@@ -188,8 +183,7 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     if options.threads:
         torch.set_num_threads(options.threads)
     _deterministic(options.deterministic)
-    fabric = Fabric(accelerator=options.accelerator, devices=_devices(options.devices), strategy=options.strategy,
-                    num_nodes=options.num_nodes, precision=options.precision)
+    fabric = devices.runtime(options)  # Lightning Fabric, or the same loop without it on one CPU process
     fabric.launch()
     rank, world = fabric.global_rank, fabric.world_size
 
