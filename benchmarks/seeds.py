@@ -59,7 +59,7 @@ def run_pair(args: argparse.Namespace, policy: str, seed: int) -> dict:
     m = json.loads(metrics.read_text())
     t = json.loads(timing.read_text()) if timing.is_file() else {}
     return {"policy": policy, "seed": seed, "success_rate": m["success_rate"], "episodes": m["episodes"],
-            "failure_modes": m.get("failure_modes", {}), **t}
+            "failure_modes": m.get("failure_modes", {}), "following": m.get("instruction_following_rate"), **t}
 
 
 def table(rows: list[dict], policies: list[str]) -> list[dict]:
@@ -79,7 +79,8 @@ def table(rows: list[dict], policies: list[str]) -> list[dict]:
         out.append({"policy": p, "seeds": [r["seed"] for r in mine], "per_seed": rates,
                     "mean": sum(rates) / len(rates), "min": min(rates), "max": max(rates),
                     "pooled": [wins, n], "ci95": [lo, hi], "failure_modes": modes,
-                    "train_s": [round(r.get("train_s", 0)) for r in mine]})
+                    "train_s": [round(r.get("train_s", 0)) for r in mine],
+                    "following": [r.get("following") for r in mine]})
     return out
 
 
@@ -94,6 +95,7 @@ def write_report(folder: Path, args: argparse.Namespace, rows: list[dict], summa
     if "--report" in argv:  # the command without where its report went
         i = argv.index("--report")
         argv = argv[:i] + argv[i + 2:]
+    argv = [a for a in argv if a != "--table-only"]  # a tabulation reports the run that made the pairs
     command = "benchmarks/seeds.py " + shlex.join(argv)
     atomic.write_json(folder / "seeds.json", {"command": command, "params": args.params, "overrides": args.overrides,
                                               "run": provenance.record(find_root()), "rows": rows,
@@ -143,6 +145,10 @@ def main() -> None:
         print(f"| {s['policy']} | " + " | ".join(cells) + f" | {100 * s['mean']:.0f}% | "
               f"{100 * s['min']:.0f}–{100 * s['max']:.0f}% | {100 * s['ci95'][0]:.0f}–{100 * s['ci95'][1]:.0f}% "
               f"({s['pooled'][0]}/{s['pooled'][1]}) | {modes} |")
+    for s in summary:  # a language policy's other figure: does it pass on the side it was told
+        if s["policy"] == "vla" and all(f is not None for f in s["following"]):
+            print(f"{s['policy']} follows the instruction: " + ", ".join(f"{100 * f:.0f}%" for f in s["following"])
+                  + f" (mean {100 * sum(s['following']) / len(s['following']):.0f}%)")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 spent waiting for data.
 
     .venv/bin/python benchmarks/train_throughput.py [--experiment pick_place_cpu] [--steps 60]
-        [--runs 3] [--threads 2] [--policies bc act diffusion flow]
+        [--runs 3] [--threads 2] [--policies bc act diffusion flow] [--profile 6]
 
 Composes the policy presets and the `train` node of a Hydra experiment (default: the pick_place
 CPU preset, two 96x96 cameras), records a synthetic dataset of the same shape through the real
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import statistics
 import tempfile
 from pathlib import Path
@@ -42,6 +43,8 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=None, help="an existing dataset (default: a synthetic one)")
     ap.add_argument("--resize", default=None, help="HxW: policy.vision.resize")
     ap.add_argument("--set", nargs="+", default=[], metavar="KEY=VALUE", help="Hydra overrides of the preset")
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="then one more run per policy under torch's profiler: its N costliest ops (self CPU time)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cfg = validate(compose(([f"+experiment={args.experiment}"] if args.experiment else []) + args.set))
@@ -71,6 +74,22 @@ def main() -> None:
             step_ms = 1000 * options.batch_size / sps
             print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {step_ms:>8.1f} {100 * wait:>9.1f}%",
                   flush=True)
+            if args.profile:
+                profile(functools.partial(fit, policy, options, data, features=features, stats=stats, fps=fps,
+                                          out_dir=Path(tmp) / name, show_progress=False), args.profile)
+
+
+def profile(run, top: int) -> None:
+    """The trainer's own loop under torch.profiler: the costliest ops, each with its share of the run."""
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+        run()
+    ops = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    total = sum(e.self_cpu_time_total for e in ops) or 1
+    print("    " + ", ".join(f"{e.key.removeprefix('aten::')} {100 * e.self_cpu_time_total / total:.0f}%"
+                             for e in ops[:top]), flush=True)
 
 
 if __name__ == "__main__":
