@@ -113,20 +113,24 @@ def _deploy(reports: Path) -> list[str]:
 
 
 def _seeds(reports: Path) -> list[str]:
-    """The seed study committed beside the pipeline's report (benchmarks/seeds.py --report)."""
-    path = reports / "seeds" / "seeds.json"
-    if not path.is_file():
-        return []
-    data = json.loads(path.read_text())
-    rows = [[s["policy"], " / ".join(_pct(v) for v in s["per_seed"]), _pct(s["mean"]),
-             f"{_pct(s['ci95'][0])}–{_pct(s['ci95'][1])} ({s['pooled'][0]}/{s['pooled'][1]})",
-             ", ".join(f"{k} {_pct(v)}" for k, v in sorted(s["failure_modes"].items(), key=lambda kv: -kv[1]) if v)
-             or "–"] for s in data["summary"]]
-    run = data["run"]
-    return ["## Training seeds", "", f"`python {data['command']}`, at commit `{run['commit'][:12]}` on "
-            f"{run['date']} ({run['machine']['cpu']}, {run['machine']['cores']} cores); each seed's "
-            "metrics are in `reports/seeds/`.", "",
-            *_table(["policy", "success per seed", "mean", "pooled 95% interval", "failures (pooled)"], rows)]
+    """The seed studies committed beside the pipeline's report (benchmarks/seeds.py --report): one in
+    reports/seeds/, or one per folder under it (e.g. the preset's policies, and a variant's)."""
+    folder = reports / "seeds"
+    paths = [folder / "seeds.json"] if (folder / "seeds.json").is_file() else sorted(folder.glob("*/seeds.json"))
+    lines = ["## Training seeds", ""] if paths else []
+    for path in paths:
+        data = json.loads(path.read_text())
+        rows = [[s["policy"], " / ".join(_pct(v) for v in s["per_seed"]), _pct(s["mean"]),
+                 f"{_pct(s['ci95'][0])}–{_pct(s['ci95'][1])} ({s['pooled'][0]}/{s['pooled'][1]})",
+                 ", ".join(f"{k} {_pct(v)}" for k, v in sorted(s["failure_modes"].items(), key=lambda kv: -kv[1])
+                           if v) or "–"] for s in data["summary"]]
+        run = data["run"]
+        lines += [f"`python {data['command']}`, at commit `{run['commit'][:12]}` on {run['date']} "
+                  f"({run['machine']['cpu']}, {run['machine']['cores']} cores); each seed's metrics are in "
+                  f"`{path.parent.relative_to(reports.parent)}/`.", "",
+                  *_table(["policy", "success per seed", "mean", "pooled 95% interval", "failures (pooled)"], rows),
+                  ""]
+    return lines
 
 
 def results_page(root: Path, name: str, folder: Path) -> tuple[str, dict[str, bytes]]:

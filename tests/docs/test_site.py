@@ -177,3 +177,22 @@ def test_the_spread_page_shows_every_runs_figures_and_the_newest_bounds(tmp_path
     assert "| `a` | x | 0.50–0.70 (0.60) | 0.60–0.80 (0.70) | mean x > 0.2 |" in page
     assert "| `a` | y | – | 1.00–3.00 (2.00) | mean x > 0.2 |" in page
     assert "| `b` | z | – | 0.00–0.20 (0.10) | z < 0.5 |" in page and "2 threads, DEFAULT" in page
+
+
+def test_the_results_page_lists_every_committed_seed_study(tmp_path):
+    run = {"commit": "a" * 40, "date": "2026-12-25", "machine": {"cpu": "CPU", "cores": 2}}
+
+    def study(name, policy, rates):
+        folder = tmp_path / "reports" / "seeds" / name
+        folder.mkdir(parents=True)
+        summary = [{"policy": policy, "per_seed": rates, "mean": sum(rates) / len(rates), "ci95": [0.5, 0.9],
+                    "pooled": [9, 10], "failure_modes": {"collision": 0.1}}]
+        (folder / "seeds.json").write_text(json.dumps({"command": f"benchmarks/seeds.py --policies {policy}",
+                                                       "run": run, "summary": summary}))
+
+    study("act", "act", [0.8, 0.9])
+    study("act-dim64", "act", [0.6, 0.7])
+    text = "\n".join(site._seeds(tmp_path / "reports"))
+    assert text.count("## Training seeds") == 1
+    assert "`reports/seeds/act/`" in text and "`reports/seeds/act-dim64/`" in text
+    assert "| act | 80% / 90% | 85% |" in text and "| act | 60% / 70% | 65% |" in text
