@@ -313,7 +313,13 @@ def doctor_command(
 
 
 def main() -> None:
-    app()
+    from robo import startup
+
+    startup.begin()  # Stage.execute turns the collector back on (robo/startup.py)
+    try:
+        app()
+    finally:
+        startup.end()
 
 
 if __name__ == "__main__":

@@ -53,13 +53,14 @@ class Stage:
 
     def execute(self, cfg: DictConfig, root: Path) -> dict[str, Any]:
         """Run the stage inside one MLflow run; return its summary figures."""
-        from robo import tracking
+        from robo import startup, tracking
 
         if self.fn is None:
             raise RuntimeError(f"stages/{self.name}.py decorates no run function with @stage.run")
         view = self.view(cfg)
         start = time.perf_counter()
         with tracking.stage_run(self.name, cfg, list(self.params), root, self.inputs, self.outputs):
+            startup.ready()  # the CLI's set-up is done (robo/startup.py)
             figures = dict(self.fn(view) or {})
             figures.setdefault("wall_s", round(time.perf_counter() - start, 3))
             tracking.log_metrics(figures)

@@ -124,6 +124,9 @@ def summarise(results: list[dict], channel: Channel | None = None) -> dict[str, 
 
 # ---- the benchmark --------------------------------------------------------------------------------
 def _serve_process(checkpoint: str, latency_ms: float, rtc_guidance: str, ports) -> None:
+    from robo import startup
+
+    startup.begin()
     import asyncio
 
     import torch
@@ -133,6 +136,7 @@ def _serve_process(checkpoint: str, latency_ms: float, rtc_guidance: str, ports)
     torch.set_num_threads(1)
     service = InferenceService(checkpoint, rtc_guidance=rtc_guidance)
     server = PolicyServer(service, "127.0.0.1", 0, extra_latency_ms=latency_ms)
+    startup.ready()
 
     async def main():
         ready = asyncio.Event()

@@ -18,6 +18,9 @@ START_TIMEOUT_S = 300.0  # a worker loads torch and the checkpoint: slow on a co
 
 
 def _worker(pipe, checkpoint: str, device: str, seed: int, rtc_guidance: str, threads: int) -> None:
+    from robo import startup
+
+    startup.begin()
     import torch
 
     from robo.deploy.server import InferenceService
@@ -29,6 +32,7 @@ def _worker(pipe, checkpoint: str, device: str, seed: int, rtc_guidance: str, th
     except Exception as exc:  # noqa: BLE001 - said to the server, which stops with it
         pipe.send_bytes(protocol.pack({"robo.error": f"{type(exc).__name__}: {exc}"}))
         return
+    startup.ready()
     pipe.send_bytes(protocol.pack({"ready": True}))
     while True:
         try:

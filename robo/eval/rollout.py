@@ -181,6 +181,9 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
 
 def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     """Entry point of a worker process: load the checkpoint, build the env, run its seeds."""
+    from robo import startup
+
+    startup.begin()
     import torch
 
     from robo.env import make_env
@@ -198,6 +201,7 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                          temporal_ensemble_coeff=args.get("temporal_ensemble"),
                          num_inference_steps=args.get("num_inference_steps"), rtc=args.get("rtc") or None,
                          guidance_scale=args.get("guidance_scale"))
+    startup.ready()
     latencies = timed_chunks(policy)
     out = []
     for job in args["jobs"]:
