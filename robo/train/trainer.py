@@ -79,12 +79,22 @@ class TrainState:
         part = {p: {k[len(p):]: v for k, v in tensors.items() if k.startswith(p)} for p in ("model/", "ema/")}
         self.policy.load_state_dict(part["model/"], strict=True)
         self.optimizer.load_state_dict(ckpt.optimizer_from_tensors(tensors, meta["param_groups"]))
+        _match_layouts(self.optimizer)
         if self.ema is not None:
             self.ema.load(part["ema/"])
         torch.set_rng_state(tensors["rng/cpu"])
         if torch.cuda.is_available() and "rng/cuda" in tensors:
             torch.cuda.set_rng_state(tensors["rng/cuda"])
         self.step, self.curve = int(meta["step"]), list(meta.get("curve", []))
+
+
+def _match_layouts(optimizer: torch.optim.Optimizer) -> None:
+    """Saved moments are contiguous; the fused AdamW pairs elements by memory, so each moment takes
+    its parameter's layout (channels-last weights)."""
+    for param, state in optimizer.state.items():
+        for key, value in state.items():
+            if torch.is_tensor(value) and value.shape == param.shape and value.stride() != param.stride():
+                state[key] = torch.empty_like(param, dtype=value.dtype).copy_(value)
 
 
 class Meter:
@@ -189,6 +199,8 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
 
     torch.manual_seed(options.seed)  # the initial weights: the same on every rank
     model = pcfg.build(features, stats)
+    if options.channels_last:  # 4-D weights only (the camera encoders); the optimiser's state follows them
+        model = model.to(memory_format=torch.channels_last)
     lr = options.lr if options.lr is not None else pcfg.lr
     weight_decay = options.weight_decay if options.weight_decay is not None else pcfg.weight_decay
     optimizer = make_optimizer(model, options, lr, weight_decay, fabric.device)
