@@ -26,7 +26,8 @@ class VisionConfig(Schema):
 
     channels: list[int] = param("width of each ResNet stage (ResNet-18: [64, 128, 256, 512])")
     blocks: int = param("residual blocks per stage (ResNet-18: 2)", min=1)
-    norm: str = param("normalisation layers; batch: ResNet-18 weights load unchanged", choices=("group", "batch"))
+    norm: str = param("normalisation layers; batch: ResNet-18 weights load unchanged; frozen: batch norm with "
+                      "fixed statistics (ACT's over pretrained weights)", choices=("group", "batch", "frozen"))
     maxpool: bool = param("stem max-pool (stride 4 before stage 1): 96x96 images -> 6x6 maps, 5x cheaper")
     keypoints: int = param("spatial-softmax keypoints per camera", min=1)
     feature_dim: int = param("features per camera after the keypoint head", min=1)

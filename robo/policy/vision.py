@@ -19,13 +19,31 @@ from robo.errors import RoboError
 from robo.policy.config import VisionConfig
 
 
+class FrozenBatchNorm2d(nn.Module):
+    """Batch norm with fixed statistics and affine, all buffers: ACT's and DETR's choice over
+    pretrained ResNet weights (LeRobot's ACT too). From random weights it is the identity."""
+
+    def __init__(self, channels: int, eps: float = 1e-5):
+        super().__init__()
+        self.eps = eps
+        for name, fill in (("weight", 1.0), ("bias", 0.0), ("running_mean", 0.0), ("running_var", 1.0)):
+            self.register_buffer(name, torch.full((channels,), fill))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        scale = self.weight * (self.running_var + self.eps).rsqrt()
+        shift = self.bias - self.running_mean * scale
+        return x * scale[None, :, None, None] + shift[None, :, None, None]
+
+
 def _norm(kind: str, channels: int) -> nn.Module:
     if kind == "batch":
         return nn.BatchNorm2d(channels)
+    if kind == "frozen":
+        return FrozenBatchNorm2d(channels)
     if kind == "group":
         # GroupNorm: batch statistics would couple samples and behave differently in eval mode
         return nn.GroupNorm(max(1, channels // 16), channels)
-    raise RoboError(f"policy.vision.norm: unknown '{kind}' (use group or batch)")
+    raise RoboError(f"policy.vision.norm: unknown '{kind}' (use group, batch or frozen)")
 
 
 class BasicBlock(nn.Module):

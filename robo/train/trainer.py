@@ -156,6 +156,9 @@ def _quiet_lightning() -> None:
 def _deterministic(on: bool) -> None:
     # deterministic kernels wherever torch has them, a warning (not a crash) where not
     torch.use_deterministic_algorithms(on, warn_only=True)
+    # torch then also fills every new tensor with NaN, so that reading memory no op wrote would show;
+    # no kernel here does, and the fills were 4-9% of a CPU step (docs/notes/speed.md)
+    torch.utils.deterministic.fill_uninitialized_memory = False
     if on:
         os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
         torch.backends.cudnn.benchmark = False

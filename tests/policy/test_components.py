@@ -39,6 +39,29 @@ def test_resnet18_layout_names():
     assert 11.0e6 < n < 11.3e6  # ResNet-18 without its classifier
 
 
+def test_frozen_batch_norm_is_batch_norm_in_eval_with_its_statistics_fixed(tmp_path):
+    """norm=frozen loads a batch-norm ResNet's weights unchanged, computes what that network computes
+    in eval mode, in training too, and learns nothing in its norms."""
+    donor = ImageEncoder(vision(channels=[8, 16], keypoints=4, feature_dim=8, norm="batch"), (3, 32, 32))
+    with torch.no_grad():  # statistics and an affine that are not the identity
+        for m in donor.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.5, 0.5), m.running_var.uniform_(0.5, 2.0)
+                m.weight.uniform_(0.5, 1.5), m.bias.uniform_(-0.2, 0.2)
+    path = tmp_path / "bn.safetensors"
+    save_file({k: v.contiguous() for k, v in donor.backbone.state_dict().items()}, str(path))
+    frozen = ImageEncoder(vision(channels=[8, 16], keypoints=4, feature_dim=8, norm="frozen"), (3, 32, 32))
+    kept = [k for k in donor.backbone.state_dict() if not k.endswith("num_batches_tracked")]
+    assert frozen.load_pretrained(path) == len(kept)
+    assert not [n for n, _ in frozen.backbone.named_parameters() if "bn" in n or "downsample.1" in n]
+    x = torch.rand(4, 3, 32, 32)
+    donor.eval()
+    frozen.train()
+    assert torch.allclose(frozen.backbone(x), donor.backbone(x), atol=1e-5)
+    with pytest.raises(RoboError, match="norm=layer: 'layer' is not one of group, batch, frozen"):
+        vision(norm="layer")
+
+
 def test_pretrained_weights_load_from_safetensors(tmp_path):
     cfg = vision(channels=[8, 16], keypoints=4, feature_dim=8)
     donor = ImageEncoder(cfg, (3, 32, 32))

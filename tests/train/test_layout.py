@@ -58,3 +58,26 @@ def test_channels_last_gives_the_same_gradients(name, recorded):
 
 def test_default_is_channels_last():
     assert preset("train").channels_last is True
+
+
+@pytest.mark.parametrize("name", ["act", "diffusion"])
+def test_no_nan_fill_trains_the_same_weights_bit_for_bit(name, recorded, tmp_path, monkeypatch):
+    """Deterministic mode without torch's NaN fill of new tensors: no kernel reads memory it did not
+    write, so the weights are those of a run with the fill."""
+    from robo.train import trainer
+
+    cfg = tiny_policy(name)
+    _, fast = _train(cfg, recorded, tmp_path / "fast", channels_last=True)
+    assert torch.utils.deterministic.fill_uninitialized_memory is False
+    plain_deterministic = trainer._deterministic
+
+    def with_fill(on: bool) -> None:
+        plain_deterministic(on)
+        torch.utils.deterministic.fill_uninitialized_memory = True
+
+    monkeypatch.setattr(trainer, "_deterministic", with_fill)
+    try:
+        _, filled = _train(cfg, recorded, tmp_path / "filled", channels_last=True)
+    finally:
+        torch.utils.deterministic.fill_uninitialized_memory = False
+    assert all(torch.equal(fast[k], filled[k]) for k in fast)
