@@ -59,7 +59,7 @@ def main() -> None:
         fps, features, stats = read_meta(root)
         print(f"experiment={args.experiment or 'default'} cameras={list(cams) or 'none'} batch={options.batch_size} "
               f"steps={args.steps} runs={args.runs} threads={args.threads} loader={args.loader} workers={args.workers}")
-        print(f"{'policy':<10} {'params':>8} {'samples/s':>10} {'step ms':>8} {'data wait':>10}")
+        print(f"{'policy':<10} {'params':>8} {'samples/s':>10} {'step ms':>8} {'data wait':>10} {'wall s':>7}")
         for name in args.policies or list(cfg.pipeline.policies):
             policy = typed(cfg.policies[name])
             if args.resize:
@@ -71,9 +71,10 @@ def main() -> None:
                         show_progress=False) for _ in range(args.runs)]
             sps = statistics.median(r["samples_per_s"] for r in runs)
             wait = statistics.median(r["data_wait_share"] for r in runs)
+            wall = statistics.median(r["train_wall_s"] for r in runs)  # with any compile time (train.compile)
             step_ms = 1000 * options.batch_size / sps
-            print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {step_ms:>8.1f} {100 * wait:>9.1f}%",
-                  flush=True)
+            print(f"{name:<10} {runs[0]['parameters'] / 1e6:>7.2f}M {sps:>10.1f} {step_ms:>8.1f} {100 * wait:>9.1f}% "
+                  f"{wall:>7.1f}", flush=True)
             if args.profile:
                 profile(functools.partial(fit, policy, options, data, features=features, stats=stats, fps=fps,
                                           out_dir=Path(tmp) / name, show_progress=False), args.profile)

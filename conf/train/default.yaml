@@ -8,7 +8,8 @@ warmup_steps: 100
 min_lr_ratio: 0.0
 grad_clip: 10.0
 precision: 32-true
-channels_last: true    # NHWC convolutions: a ResNet-18 step 5-17% faster on 2 CPU threads (docs/notes/speed.md)
+compile: false          # measured on 2 CPU cores: docs/notes/speed.md
+channels_last: true    # NHWC convolutions: a ResNet-18 step 9-17% faster with batch norm on 2 CPU threads (docs/notes/speed.md)
 seed: 0
 deterministic: true
 accelerator: auto

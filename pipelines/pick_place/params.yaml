@@ -176,6 +176,7 @@ train:
   min_lr_ratio: 0.0
   grad_clip: 10.0
   precision: 32-true
+  compile: false
   channels_last: true
   seed: 0
   deterministic: true

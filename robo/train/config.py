@@ -34,6 +34,8 @@ class TrainConfig(Schema):
     min_lr_ratio: float = param("the cosine ends at min_lr_ratio * lr", min=0.0)
     grad_clip: float = param("max gradient norm; 0 disables clipping", min=0.0)
     precision: str = param("Lightning precision", choices=("32-true", "bf16-mixed", "16-mixed", "bf16-true"))
+    compile: bool = param("torch.compile the policy's training step (nn.Module.compile; the checkpoint is "
+                          "unchanged): its compile time is paid at the start of every run")
     channels_last: bool = param("camera encoders' weights and activations in channels-last layout (NHWC): the "
                                 "same model, faster convolutions; no effect on a policy without cameras")
     seed: int = param("seed of the weights, the data order and the noise")

@@ -204,6 +204,8 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
     model = pcfg.build(features, stats)
     if options.channels_last:  # 4-D weights only (the camera encoders); the optimiser's state follows them
         model = model.to(memory_format=torch.channels_last)
+    if options.compile:  # in place: the state dict keeps its names
+        model.compile()
     lr = options.lr if options.lr is not None else pcfg.lr
     weight_decay = options.weight_decay if options.weight_decay is not None else pcfg.weight_decay
     optimizer = make_optimizer(model, options, lr, weight_decay, fabric.device)

@@ -81,3 +81,19 @@ def test_no_nan_fill_trains_the_same_weights_bit_for_bit(name, recorded, tmp_pat
     finally:
         torch.utils.deterministic.fill_uninitialized_memory = False
     assert all(torch.equal(fast[k], filled[k]) for k in fast)
+
+
+def test_compiled_step_trains_the_same_policy(recorded, tmp_path):
+    """train.compile: the same weights within rounding, a checkpoint with the same names."""
+    cfg = tiny_policy("bc")
+    plain, a = _train(cfg, recorded, tmp_path / "plain", channels_last=True)
+    fps, features, stats = read_meta(recorded)
+    ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
+    options = dataclasses.replace(preset("train", steps=6, batch_size=4, warmup_steps=1, log_every=3, save_every=3,
+                                         seed=2), compile=True)
+    compiled = fit(cfg, options, ds, out_dir=tmp_path / "compiled", features=features, stats=stats, fps=fps,
+                   show_progress=False)
+    b = load_file(str(tmp_path / "compiled" / "model.safetensors"))
+    assert set(a) == set(b)
+    assert max((a[k] - b[k]).abs().max().item() for k in a) < 1e-4
+    assert compiled["final_loss"] == pytest.approx(plain["final_loss"], rel=1e-3)
