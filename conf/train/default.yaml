@@ -9,7 +9,7 @@ min_lr_ratio: 0.0
 grad_clip: 10.0
 precision: 32-true
 compile: false          # measured on 2 CPU cores: docs/notes/speed.md
-channels_last: true    # NHWC convolutions: a ResNet-18 step 9-17% faster with batch norm on 2 CPU threads (docs/notes/speed.md)
+channels_last: true    # NHWC convolutions: a ResNet-18 step 1.1-1.3x faster on 2 CPU threads (benchmarks/channels_last.py)
 seed: 0
 deterministic: true
 accelerator: auto
