@@ -8,6 +8,7 @@ stages:
     deps:
       - stages/calibrate.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/dataset
       - robo/env
@@ -25,6 +26,7 @@ stages:
       - ${paths.calibration}
       - stages/record.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/faults.py
       - robo/dataset
@@ -46,6 +48,7 @@ stages:
       - ${paths.calibration}
       - stages/validate.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/faults.py
       - robo/dataset
@@ -66,6 +69,7 @@ stages:
       - ${paths.validation}
       - stages/annotate.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/faults.py
       - robo/dataset
@@ -80,6 +84,7 @@ stages:
       - ${paths.annotated_dataset}
       - stages/stats.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/faults.py
       - robo/dataset
@@ -102,6 +107,7 @@ stages:
         - ${paths.dataset}
         - stages/train.py
         - robo/atomic.py
+        - robo/startup.py
         - robo/secrets.py
         - robo/faults.py
         - robo/dataset
@@ -134,6 +140,7 @@ stages:
         - ${paths.calibration}
         - stages/eval.py
         - robo/atomic.py
+        - robo/startup.py
         - robo/secrets.py
         - robo/faults.py
         - robo/dataset
@@ -160,6 +167,7 @@ stages:
       - ${paths.evaluations}
       - stages/report.py
       - robo/atomic.py
+      - robo/startup.py
       - robo/secrets.py
       - robo/eval
       - robo/provenance.py
@@ -204,6 +212,7 @@ stages:
         - ${paths.calibration}
         - stages/deploy.py
         - robo/atomic.py
+        - robo/startup.py
         - robo/secrets.py
         - robo/faults.py
         - robo/dataset

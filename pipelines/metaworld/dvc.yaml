@@ -7,6 +7,7 @@ stages:
     deps:
     - ../../stages/calibrate.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/dataset
     - ../../robo/env
@@ -23,6 +24,7 @@ stages:
     - ../../${paths.calibration}
     - ../../stages/record.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/faults.py
     - ../../robo/dataset
@@ -43,6 +45,7 @@ stages:
     - ../../${paths.calibration}
     - ../../stages/validate.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/faults.py
     - ../../robo/dataset
@@ -61,6 +64,7 @@ stages:
     - ../../${paths.validation}
     - ../../stages/annotate.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/faults.py
     - ../../robo/dataset
@@ -74,6 +78,7 @@ stages:
     - ../../${paths.annotated_dataset}
     - ../../stages/stats.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/faults.py
     - ../../robo/dataset
@@ -89,6 +94,7 @@ stages:
       - ../../${paths.dataset}
       - ../../stages/train.py
       - ../../robo/atomic.py
+      - ../../robo/startup.py
       - ../../robo/secrets.py
       - ../../robo/faults.py
       - ../../robo/dataset
@@ -117,6 +123,7 @@ stages:
       - ../../${paths.calibration}
       - ../../stages/eval.py
       - ../../robo/atomic.py
+      - ../../robo/startup.py
       - ../../robo/secrets.py
       - ../../robo/faults.py
       - ../../robo/dataset
@@ -142,6 +149,7 @@ stages:
     - ../../${paths.evaluations}
     - ../../stages/report.py
     - ../../robo/atomic.py
+    - ../../robo/startup.py
     - ../../robo/secrets.py
     - ../../robo/eval
     - ../../robo/provenance.py
@@ -176,6 +184,7 @@ stages:
       - ../../${paths.calibration}
       - ../../stages/deploy.py
       - ../../robo/atomic.py
+      - ../../robo/startup.py
       - ../../robo/secrets.py
       - ../../robo/faults.py
       - ../../robo/dataset
