@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 import torch
 from robo_testing import preset, tiny_policy
@@ -14,11 +12,10 @@ from robo.train.data import read_meta, windowed_dataset
 from robo.train.trainer import fit
 
 
-def _train(cfg, recorded, out, channels_last: bool):
+def _train(cfg, recorded, out, **train):
     fps, features, stats = read_meta(recorded)
     ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
-    options = dataclasses.replace(preset("train", steps=6, batch_size=4, warmup_steps=1, log_every=3, save_every=3,
-                                         seed=2), channels_last=channels_last)
+    options = preset("train", steps=6, batch_size=4, warmup_steps=1, log_every=3, save_every=3, seed=2, **train)
     figures = fit(cfg, options, ds, out_dir=out, features=features, stats=stats, fps=fps, show_progress=False)
     return figures, load_file(str(out / "model.safetensors"))
 
@@ -87,13 +84,7 @@ def test_compiled_step_trains_the_same_policy(recorded, tmp_path):
     """train.compile: the same weights within rounding, a checkpoint with the same names."""
     cfg = tiny_policy("bc")
     plain, a = _train(cfg, recorded, tmp_path / "plain", channels_last=True)
-    fps, features, stats = read_meta(recorded)
-    ds = windowed_dataset(recorded, cfg.delta_timestamps(fps, features))
-    options = dataclasses.replace(preset("train", steps=6, batch_size=4, warmup_steps=1, log_every=3, save_every=3,
-                                         seed=2), compile=True)
-    compiled = fit(cfg, options, ds, out_dir=tmp_path / "compiled", features=features, stats=stats, fps=fps,
-                   show_progress=False)
-    b = load_file(str(tmp_path / "compiled" / "model.safetensors"))
+    compiled, b = _train(cfg, recorded, tmp_path / "compiled", channels_last=True, compile=True)
     assert set(a) == set(b)
     assert max((a[k] - b[k]).abs().max().item() for k in a) < 1e-4
     assert compiled["final_loss"] == pytest.approx(plain["final_loss"], rel=1e-3)
