@@ -334,7 +334,7 @@ policies:
     dim_feedforward: 256
     n_encoder_layers: 2
     n_decoder_layers: 1
-    n_vae_encoder_layers: 2
+    n_vae_encoder_layers: 1
     latent_dim: 32
     use_vae: true
     kl_weight: 10.0
@@ -465,7 +465,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
-    steps_factor: 1.0
+    steps_factor: 0.667
     mask_padding: false
     task_words: []
     film: false

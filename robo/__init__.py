@@ -10,5 +10,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # 96x96 frame to worker threads: ~17% less CPU per frame, and the other core stays free for video
 # encoding (recording) or other rollout workers (eval).
 os.environ.setdefault("LP_NUM_THREADS", "0")
+# MLflow 3 posts usage telemetry to its servers from every process that imports it (and waits up to
+# a second at exit for it); a lab's runs stay local unless the user sets this to false.
+os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 
 __version__ = "0.1.0"

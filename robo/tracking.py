@@ -4,13 +4,15 @@ Default store: a SQLite file at <project>/.robo/mlflow.db with artifacts in
 <project>/.robo/mlartifacts, so it works with no server. A queued `dvc exp run` works in a
 temporary copy of the project; DVC_ROOT names the real one, so its runs land in the same store.
 `tracking.uri` points at a server; `tracking.enabled=false` turns tracking off. The log_*
-functions are no-ops without an active run, so library code can call them unconditionally.
+functions are no-ops without an active run, so library code can call them unconditionally; they
+hand each call to the stage's tracking process (robo/tracking_worker.py) and never wait for MLflow.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import os
 import re
 import subprocess
@@ -121,7 +123,8 @@ def flatten(cfg: Mapping[str, Any] | DictConfig, prefix: str = "") -> dict[str, 
 def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path, inputs: Sequence[str] = (),
               outputs: Sequence[str] = ()) -> Iterator[Any]:
     """Open one MLflow run for a stage; mark it FAILED when the body raises. The run's tags carry
-    the DVC hashes of the `paths.*` it reads (at the start) and writes (at the end): lineage."""
+    the DVC hashes of the `paths.*` it reads (at the start) and writes (at the end): lineage.
+    MLflow itself runs in a process beside the stage (robo/tracking_worker.py)."""
     global _run
     tcfg = cfg.tracking
     # Under DDP every rank runs the stage; only the global rank 0 reports.
@@ -129,11 +132,6 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path, inputs
     if not tcfg.enabled or rank != 0:
         yield None
         return
-    import logging
-
-    logging.getLogger("alembic").setLevel(logging.WARNING)
-    import mlflow
-
     store = store_root(root)
     uri = tcfg.uri or store_uri(store)
     global _required, _uri
@@ -143,8 +141,6 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path, inputs
             first_use(store, tcfg.experiment)
         else:
             _server_reachable(uri)
-        mlflow.set_tracking_uri(uri)
-        _retry(lambda: _experiment(mlflow, tcfg.experiment, artifact_root(store) if tcfg.uri is None else None))
     except TrackingFailed as exc:
         _give_up(exc, before_work=True)
         yield None
@@ -163,27 +159,77 @@ def stage_run(stage: str, cfg: DictConfig, params: list[str], root: Path, inputs
     if group:
         tags["robo.group"] = group
     tags.update(_hash_tags("in", cfg, inputs))
-    name = os.environ.get("DVC_STAGE") or stage
-    try:
-        run = _retry(lambda: mlflow.start_run(run_name=name, tags=tags))
-    except TrackingFailed as exc:
-        _give_up(exc, before_work=True)
-        yield None
-        return
-    _run = run
+    _run = Worker({"uri": uri, "experiment": tcfg.experiment, "name": os.environ.get("DVC_STAGE") or stage,
+                   "artifact_location": artifact_root(store) if tcfg.uri is None else None, "tags": tags})
     status = "FAILED"
     try:  # a stage that raises is marked FAILED
         log_params(flatten(used))
-        yield run
+        yield _run
         set_tags(_hash_tags("out", cfg, outputs))
         status = "FINISHED"
     finally:
-        _run = None
+        worker, _run = _run, None
+        if worker is not None:
+            failed = worker.finish(status)
+            if failed is not None and status == "FINISHED":
+                _give_up(failed, before_work=not worker.opened)
+
+
+class Worker:
+    """The MLflow process of one stage run: calls go out as JSON lines and never wait for it."""
+
+    def __init__(self, run: dict[str, Any]):
+        import sys
+
+        self.proc = subprocess.Popen([sys.executable, "-m", "robo.tracking_worker"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True)
+        self.opened = False  # the store answered and the run is open
+        self.done = False  # the run is ended, every call made
+        self.failure: TrackingFailed | None = None
+        self.send(run)
+
+    def send(self, op: dict[str, Any]) -> None:
         try:
-            _retry(lambda: mlflow.end_run(status))
-        except TrackingFailed as exc:
-            if status == "FINISHED":
-                _give_up(exc)
+            self.proc.stdin.write(json.dumps(op) + "\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            self.failure = self.failure or TrackingFailed(f"the tracking process exited ({self.proc.poll()})")
+
+    def poll(self) -> None:
+        """Reads the run's opening reply if it has come, without waiting."""
+        import select
+
+        if self.opened or self.failure is not None:
+            return
+        if select.select([self.proc.stdout], [], [], 0)[0]:
+            line = self.proc.stdout.readline()
+            if not line:
+                self.failure = TrackingFailed(f"the tracking process exited ({self.proc.wait()})")
+            self._reply(line)
+
+    def _reply(self, line: str) -> None:
+        if not line.startswith("{"):
+            return
+        reply = json.loads(line)
+        if "error" in reply:
+            self.failure = self.failure or TrackingFailed(reply["error"])
+        self.opened = self.opened or "open" in reply
+        self.done = self.done or "done" in reply
+
+    def finish(self, status: str) -> TrackingFailed | None:
+        """Ends the run and waits for the process; the failure, if any."""
+        self.send({"op": "end", "status": status})
+        try:
+            out, _ = self.proc.communicate(timeout=WORKER_WAIT_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.communicate()
+            return self.failure or TrackingFailed(f"the tracking process did not finish in {WORKER_WAIT_S:.0f} s")
+        for line in out.splitlines():
+            self._reply(line)
+        if not self.done and self.failure is None:
+            self.failure = TrackingFailed(f"the tracking process exited ({self.proc.returncode}) before the run ended")
+        return self.failure
 
 
 def _hash_tags(kind: str, cfg: DictConfig, keys: Sequence[str]) -> dict[str, str]:
@@ -209,6 +255,7 @@ _uri = ""
 _failure: Exception | None = None
 BUSY_TRIES = 8  # SQLite busy errors: retried with a doubling wait, 0.05 s .. 6.4 s (12.7 s in all)
 FIRST_USE_WAIT_S = 120.0
+WORKER_WAIT_S = 300.0  # every call retried through BUSY_TRIES, and the artifacts copied
 
 
 def _retry(call):
@@ -315,11 +362,17 @@ def _server_reachable(uri: str) -> None:
         raise TrackingFailed(f"no tracking server answers at {uri} ({getattr(exc, 'reason', exc)})") from None
 
 
-def _logged(call) -> None:
-    try:
-        _retry(call)
-    except TrackingFailed as exc:
-        _give_up(exc)
+def _logged(op: dict[str, Any]) -> None:
+    """One call to the tracking process; a store that failed before the work stops the stage
+    as soon as its answer is in (tracking.required), else the stage goes on untracked."""
+    if _run is None:
+        return
+    _run.send(op)
+    _run.poll()
+    if _run.failure is not None and not _run.opened and _required:
+        failure = _run.failure
+        _run.finish("FAILED")
+        _give_up(failure, before_work=True)
 
 
 def active() -> bool:
@@ -329,14 +382,12 @@ def active() -> bool:
 def log_params(params: Mapping[str, Any]) -> None:
     if _run is None:
         return
-    import mlflow
-
     from robo.secrets import REDACTED, is_secret
 
     items = [(k, REDACTED if is_secret(k) and v is not None else "null" if v is None else str(v)[:6000])
              for k, v in params.items()]
     for i in range(0, len(items), 100):  # the store takes batches of at most 100 params
-        _logged(lambda batch=dict(items[i : i + 100]): mlflow.log_params(batch))
+        _logged({"op": "params", "params": dict(items[i : i + 100])})
 
 
 def metric_name(key: str) -> str:
@@ -347,33 +398,19 @@ def metric_name(key: str) -> str:
 def log_metrics(metrics: Mapping[str, Any], step: int | None = None) -> None:
     if _run is None:
         return
-    import mlflow
-
     numeric = {metric_name(k): float(v) for k, v in metrics.items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numeric:
-        _logged(lambda: mlflow.log_metrics(numeric, step=step))
+        _logged({"op": "metrics", "metrics": numeric, "step": step})
 
 
 def set_tags(tags: Mapping[str, Any]) -> None:
-    if _run is None:
-        return
-    import mlflow
-
-    _logged(lambda: mlflow.set_tags({k: str(v) for k, v in tags.items()}))
+    _logged({"op": "tags", "tags": {k: str(v) for k, v in tags.items()}})
 
 
 def log_artifact(path: str | Path, artifact_path: str | None = None) -> None:
-    if _run is None:
-        return
-    import mlflow
-
-    _logged(lambda: mlflow.log_artifact(str(path), artifact_path=artifact_path))
+    _logged({"op": "artifact", "path": str(Path(path).resolve()), "artifact_path": artifact_path})
 
 
 def log_artifacts(directory: str | Path, artifact_path: str | None = None) -> None:
-    if _run is None:
-        return
-    import mlflow
-
-    _logged(lambda: mlflow.log_artifacts(str(directory), artifact_path=artifact_path))
+    _logged({"op": "artifacts", "path": str(Path(directory).resolve()), "artifact_path": artifact_path})

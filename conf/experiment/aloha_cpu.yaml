@@ -22,6 +22,7 @@ pipeline:
   deployed: []
 policies:
   act:
+    n_vae_encoder_layers: 2   # as measured (the obstacle preset has 1)
     vision: {channels: [16, 32, 64]}
   diffusion:
     vision: {channels: [16, 32, 64]}

@@ -21,6 +21,7 @@ pipeline:
   policies: [vla, flow_task_id, flow]
 policies:
   vla:
+    steps_factor: 1.0
     dim_model: 512
     n_heads: 8
     dim_feedforward: 2048

@@ -29,5 +29,7 @@ pipeline:
   policies: [bc, flow, flow_task_id, vla]
   deployed: []
 policies:
+  vla:
+    steps_factor: 1.0       # train.steps (the obstacle preset trains 2/3 of them)
   flow_task_id:
     task_words: [reach, push, pick, door, drawer, open, close, button, peg, window]  # distinct per task

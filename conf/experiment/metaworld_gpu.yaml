@@ -30,6 +30,7 @@ pipeline:
   deployed: []
 policies:
   vla:
+    steps_factor: 1.0
     dim_model: 512
     n_heads: 8
     dim_feedforward: 2048

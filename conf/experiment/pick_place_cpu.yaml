@@ -33,6 +33,7 @@ policies:
   bc:
     vision: {channels: [16, 32, 64]}
   act:
+    n_vae_encoder_layers: 2   # as measured (the obstacle preset has 1)
     n_action_steps: 32
     vision: {channels: [16, 32, 64]}
   diffusion:

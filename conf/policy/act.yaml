@@ -30,7 +30,7 @@ n_heads: 4
 dim_feedforward: 256
 n_encoder_layers: 2
 n_decoder_layers: 1
-n_vae_encoder_layers: 2
+n_vae_encoder_layers: 1   # a 2-D task: 26% less step time than 2 layers, 90% over 3 seeds (reports/seeds/default)
 latent_dim: 32
 use_vae: true
 kl_weight: 10.0

@@ -18,7 +18,7 @@ vision:                 # feature-map cells become tokens; keypoints, feature_di
   pretrained: null
 lr: 5.0e-4
 weight_decay: 1.0e-4
-steps_factor: 1.0        # trains round(steps_factor x train.steps) steps
+steps_factor: 0.667      # 1,000 of the default 1,500 steps: 100% and following 100% on 3 seeds (reports/seeds/default)
 mask_padding: false
 task_words: []
 film: false            # true: the task conditions the camera encoder (FiLM)

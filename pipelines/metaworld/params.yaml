@@ -319,7 +319,7 @@ policies:
     dim_feedforward: 256
     n_encoder_layers: 2
     n_decoder_layers: 1
-    n_vae_encoder_layers: 2
+    n_vae_encoder_layers: 1
     latent_dim: 32
     use_vae: true
     kl_weight: 10.0

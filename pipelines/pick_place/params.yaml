@@ -460,7 +460,7 @@ policies:
       pretrained: null
     lr: 0.0005
     weight_decay: 0.0001
-    steps_factor: 1.0
+    steps_factor: 0.667
     mask_padding: false
     task_words: []
     film: false
