@@ -69,7 +69,8 @@ def robo_worker(spec: dict) -> dict:
     from robo import tracking
     from robo.config import compose, typed, validate
     from robo.train.data import read_meta, train_batches, windowed_dataset
-    from robo.train.trainer import fit, make_optimizer
+    from robo.train.devices import Plain
+    from robo.train.trainer import fit, make_optimizer, optimizer_step
 
     torch.set_num_threads(spec["threads"])
     cfg = validate(compose(robo_overrides(spec["task"], spec["policy"])))
@@ -90,7 +91,7 @@ def robo_worker(spec: dict) -> dict:
     timed = rates[warmup:]
     per_step = [options.batch_size / r for r in timed]
 
-    # one model step on a batch in memory: the loop body of fit() without the loader
+    # one model step on a batch in memory: fit()'s own step (optimizer_step) without the loader
     torch.manual_seed(0)
     model = policy.build(features, stats)
     if options.channels_last:  # as fit() lays it out
@@ -101,11 +102,7 @@ def robo_worker(spec: dict) -> dict:
     model.train()
 
     def step() -> None:
-        loss, _ = model(batch)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), options.grad_clip, error_if_nonfinite=True)
-        optimizer.step()
-        optimizer.zero_grad(set_to_none=True)
+        optimizer_step(Plain(), model, optimizer, batch, policy.lr, options.grad_clip)
 
     return {"params": figures["parameters"], "batch": options.batch_size, "setup_s": setup,
             **rates_of(per_step, options.batch_size), "model_step_s": timed_steps(step, spec["model_steps"]),

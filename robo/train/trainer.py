@@ -147,6 +147,21 @@ def make_optimizer(policy: torch.nn.Module, options: TrainConfig, lr: float, wei
                              fused=fused or None, foreach=None if fused else True)
 
 
+def optimizer_step(fabric, module: torch.nn.Module, optimizer: torch.optim.Optimizer, batch, lr: float,
+                   grad_clip: float) -> tuple[torch.Tensor, Mapping[str, Any]]:
+    """One step at `lr`: the loss, its gradients (clipped to `grad_clip`; 0: not), the update. fit()'s
+    loop runs it, and so does benchmarks/train_vs_lerobot.py's model step."""
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+    loss, logs = module(fabric.to_device(batch))
+    fabric.backward(loss)
+    if grad_clip:
+        fabric.clip_gradients(module, optimizer, max_norm=grad_clip)
+    optimizer.step()
+    optimizer.zero_grad(set_to_none=True)
+    return loss, logs
+
+
 def _quiet_lightning() -> None:
     for name in ("lightning.pytorch", "lightning.fabric", "lightning"):
         logging.getLogger(name).setLevel(logging.WARNING)
@@ -265,14 +280,7 @@ def _fit(policy, options: TrainConfig, dataset, *, features, stats, fps, out_dir
         module.train()
         for batch in prefetch(batches, meter.waited):
             step_lr = lr * lr_factor(state.step, options.warmup_steps, options.steps, options.min_lr_ratio)
-            for group in optimizer.param_groups:
-                group["lr"] = step_lr
-            loss, logs = module(fabric.to_device(batch))
-            fabric.backward(loss)
-            if options.grad_clip:
-                fabric.clip_gradients(module, optimizer, max_norm=options.grad_clip)
-            optimizer.step()
-            optimizer.zero_grad(set_to_none=True)
+            loss, logs = optimizer_step(fabric, module, optimizer, batch, step_lr, options.grad_clip)
             if state.ema is not None:
                 state.ema.update(model, state.step)
             state.step += 1
