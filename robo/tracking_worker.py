@@ -74,7 +74,7 @@ def main() -> None:
     logging.getLogger("alembic").setLevel(logging.WARNING)
     import mlflow
 
-    from robo.tracking import TrackingFailed
+    from robo.tracking import TrackingFailed, _retry
 
     startup.ready()
     first = lines.get()
@@ -98,17 +98,11 @@ def main() -> None:
             except TrackingFailed as exc:
                 error = str(exc)
     try:
-        _retry_end(mlflow, status)
+        _retry(lambda: mlflow.end_run(status))
     except TrackingFailed as exc:
         error = error or str(exc)
     _say(**({"error": error} if error else {"done": True}))
     startup.end()
-
-
-def _retry_end(mlflow, status: str) -> None:
-    from robo.tracking import _retry
-
-    _retry(lambda: mlflow.end_run(status))
 
 
 if __name__ == "__main__":
