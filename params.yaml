@@ -71,6 +71,7 @@ policy:
     VISUAL: mean_std
     ACTION: min_max
   state: true
+  environment_state: false
   state_noise: 0.0
   vision:
     channels:
@@ -267,6 +268,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -306,6 +308,7 @@ policies:
       VISUAL: mean_std
       ACTION: mean_std
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -351,6 +354,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -400,6 +404,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -449,6 +454,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:

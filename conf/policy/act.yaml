@@ -5,6 +5,7 @@ n_action_steps: 16
 cameras: null
 normalization: {STATE: mean_std, VISUAL: mean_std, ACTION: mean_std}
 state: true            # false: cameras only
+environment_state: false  # true: also read the simulator's object poses (an oracle; deploy asks the robot)
 state_noise: 0.0       # training-time noise on the normalised state (std)
 vision:                 # ACT attends to the feature map: keypoints and feature_dim are unused
   channels: [32, 64, 128]

@@ -5,6 +5,7 @@ n_action_steps: 8
 cameras: null
 normalization: {STATE: min_max, VISUAL: mean_std, ACTION: min_max}   # diffusion samples in [-1, 1]: keep ACTION min_max
 state: true            # false: cameras only
+environment_state: false  # true: also read the simulator's object poses (an oracle; deploy asks the robot)
 state_noise: 0.0       # training-time noise on the normalised state (std)
 vision:
   channels: [32, 64, 128]

@@ -47,6 +47,7 @@ policy:
     VISUAL: mean_std
     ACTION: min_max
   state: true
+  environment_state: false
   state_noise: 0.0
   vision:
     channels:
@@ -237,6 +238,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -276,6 +278,7 @@ policies:
       VISUAL: mean_std
       ACTION: mean_std
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -321,6 +324,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -370,6 +374,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -419,6 +424,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:

@@ -60,7 +60,7 @@ env:
   cube_size: 0.03
   cube_spacing: 0.065
   expert_speed: 1.0
-  environment_state: true
+  environment_state: false
   expert_roll_noise: 0.5
   expert_approach_noise: 0.0
 robot:
@@ -80,6 +80,7 @@ policy:
     VISUAL: mean_std
     ACTION: min_max
   state: true
+  environment_state: false
   state_noise: 0.0
   vision:
     channels:
@@ -135,13 +136,13 @@ calibrate:
   min_range_ticks: 200
   sweep_seconds: 1.5
 record:
-  episodes: 180
+  episodes: 90
   seed: 0
   resume: false
   overwrite: false
   discard_failed: true
   max_attempts: 5
-  instructions_per_scene: 3
+  instructions_per_scene: 1
   realtime: false
   video_codec: h264
   max_file_mb: 0.5
@@ -207,11 +208,11 @@ train:
   save_every: 500
   keep_checkpoints: 2
   log_every: 25
-  val_episodes: 9
+  val_episodes: 0
   val_every: 500
   val_batches: 8
 eval:
-  episodes: 50
+  episodes: 30
   seed: 100000
   workers: 2
   videos: 3
@@ -224,7 +225,7 @@ eval:
   ablations:
   - blank
   - swap
-  ablation_episodes: 50
+  ablation_episodes: 10
   camera_codec: true
   overlay_demos: 40
   device: cpu
@@ -273,6 +274,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -312,6 +314,7 @@ policies:
       VISUAL: mean_std
       ACTION: mean_std
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -357,6 +360,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -400,12 +404,13 @@ policies:
     n_obs_steps: 2
     horizon: 32
     n_action_steps: 31
-    cameras: []
+    cameras: null
     normalization:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -449,12 +454,13 @@ policies:
     n_obs_steps: 1
     horizon: 32
     n_action_steps: 31
-    cameras: []
+    cameras: null
     normalization:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -469,9 +475,9 @@ policies:
       resize: null
       crop: null
       pretrained: null
-    lr: 0.001
+    lr: 0.0005
     weight_decay: 0.0001
-    steps_factor: 2.0
+    steps_factor: 1.0
     mask_padding: false
     task_words: []
     film: false
@@ -487,10 +493,10 @@ policies:
     n_expert_layers: 3
     image_grid: 4
     keypoint_tokens: false
-    entity_tokens: true
-    entity_grounding: true
-    grounding_contrast: true
-    instruction_tokens: false
+    entity_tokens: false
+    entity_grounding: false
+    grounding_contrast: false
+    instruction_tokens: true
     dropout: 0.0
     num_inference_steps: 10
     time_beta_alpha: 1.5
@@ -508,12 +514,13 @@ policies:
     n_obs_steps: 2
     horizon: 32
     n_action_steps: 31
-    cameras: []
+    cameras: null
     normalization:
       STATE: min_max
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:

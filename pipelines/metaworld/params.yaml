@@ -59,6 +59,7 @@ policy:
     VISUAL: mean_std
     ACTION: min_max
   state: true
+  environment_state: false
   state_noise: 0.0
   vision:
     channels:
@@ -252,6 +253,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -291,6 +293,7 @@ policies:
       VISUAL: mean_std
       ACTION: mean_std
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -336,6 +339,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -385,6 +389,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -434,6 +439,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -493,6 +499,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:

@@ -67,6 +67,7 @@ policy:
     VISUAL: mean_std
     ACTION: min_max
   state: true
+  environment_state: false
   state_noise: 0.0
   vision:
     channels:
@@ -262,6 +263,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -301,6 +303,7 @@ policies:
       VISUAL: mean_std
       ACTION: mean_std
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -346,6 +349,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -395,6 +399,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:
@@ -444,6 +449,7 @@ policies:
       VISUAL: mean_std
       ACTION: min_max
     state: true
+    environment_state: false
     state_noise: 0.0
     vision:
       channels:

@@ -10,7 +10,9 @@ observation map and each reply `{"actions": (H, A) float32}`; a text frame is an
 `error: <code>: <message>` with code bad_frame, bad_request, too_long or internal. robo's
 asynchronous extension, offered in the metadata under "robo" and used when a request carries
 "robo.timestep": the reply says which timestep its chunk starts at and how long inference took,
-and a request may carry "robo.prefix" (actions already queued: real-time chunking).
+and a request may carry "robo.prefix" (actions already queued: real-time chunking). The metadata's
+"robo.requires" lists what the robot must send beyond its own sensors (the simulator's object poses,
+observation.environment_state, for a policy trained on that oracle); empty for a deployable policy.
 """
 
 from __future__ import annotations

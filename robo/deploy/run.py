@@ -39,7 +39,9 @@ def _check_fit(metadata: dict, task) -> None:
     for key, f in feats.items():
         have = task.features.get(key)
         if have is None:
-            raise RoboError(f"the served policy reads {key!r}, which this robot does not observe "
+            oracle = (" (the simulator's object poses: serve a checkpoint trained with policy.environment_state=false)"
+                      if key in robo.get("requires", []) else "")
+            raise RoboError(f"the served policy reads {key!r}, which this robot does not observe{oracle} "
                             f"(it has {sorted(k for k in task.features if k != 'action')})")
         if list(have["shape"]) != list(f["shape"]):
             raise RoboError(f"the served policy reads {key} of shape {f['shape']}, this robot gives {have['shape']}")

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from websockets.exceptions import ConnectionClosed
 
+from robo.dataset.features import ENV_STATE
 from robo.deploy import protocol
 from robo.deploy.fair import FairScheduler
 from robo.errors import RoboError
@@ -65,7 +66,13 @@ class InferenceService:
                          "n_obs_steps": p.config.n_obs_steps,
                          "features": {k: {"dtype": "uint8" if f["dtype"] == "video" else f["dtype"],
                                           "shape": list(f["shape"])} for k, f in self.features.items()},
-                         "state_normalization": state, "step": self.config.get("step")}}
+                         "state_normalization": state, "step": self.config.get("step"),
+                         "requires": self.requires()}}
+
+    def requires(self) -> list[str]:
+        """What the robot must send beyond its sensors: the simulator's object poses, for a policy
+        trained with policy.environment_state (an oracle: a real robot has no such reading)."""
+        return [k for k in self.policy.state_keys if k == ENV_STATE]
 
     def check(self, obs: Any) -> dict[str, np.ndarray]:
         """The request's observation, or ProtocolError naming what is wrong."""
@@ -283,6 +290,13 @@ def server_from(checkpoint: str | Path, options) -> PolicyServer:
                         options.extra_latency_ms, tls, options.max_connections, log=warn, workers=workers)
 
 
+def _requires_line(keys: list[str]) -> str:
+    if not keys:
+        return ""
+    return (f"; reads {', '.join(keys)}: the simulator's object poses, which the robot must send with every "
+            "observation (a real robot has no such sensor)")
+
+
 def serve(checkpoint: str | Path, options) -> dict[str, Any]:
     """`robo deploy serve`: serve the checkpoint until interrupted (Ctrl-C)."""
     from robo.console import console
@@ -299,7 +313,8 @@ def serve(checkpoint: str | Path, options) -> dict[str, Any]:
         console.print(f"serving {meta['policy']} ({checkpoint}, step {meta['robo']['step']}) at "
                       f"{scheme}://{server.host}:{server.port}; chunk {meta['chunk_length']}, real-time chunking "
                       f"{'yes' if service.rtc else 'no'}{'; token required' if server.token else ''}"
-                      f"{f'; {options.workers} inference workers' if server.workers else ''}; Ctrl-C stops",
+                      f"{f'; {options.workers} inference workers' if server.workers else ''}"
+                      f"{_requires_line(service.requires())}; Ctrl-C stops",
                       soft_wrap=True)  # one line: the address is copied and parsed
         await task
 

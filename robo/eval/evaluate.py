@@ -157,6 +157,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     results.sort(key=lambda r: (r["ablation"] or "", r["seed"]))
     executions = [r.pop("execution") for r in results]  # the same in every worker: the policy's own
     execution = executions[0]
+    inputs = [r.pop("inputs") for r in results]  # the same in every worker, as execution
     metrics = summarize(results)
     metrics["policy"] = str(config["policy"].get("name", ckpt.name))
     # the inference-only settings the rollouts ran with, and which of them eval overrode
@@ -164,6 +165,7 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
                   ecfg.num_inference_steps), ("temporal_ensemble_coeff", ecfg.temporal_ensemble),
                   ("guidance_scale", ecfg.guidance_scale), ("rtc", ecfg.rtc or None)) if v is not None]
     metrics["inference"] = {**execution, "overridden": ",".join(overridden)}
+    metrics["inputs"] = inputs[0]
     atomic.write_json(out / "metrics.json", metrics)
     atomic.write_text(out / "episodes.jsonl", "".join(
         json.dumps({k: v for k, v in r.items() if k != "hand_path"}) + "\n" for r in results))

@@ -40,10 +40,28 @@ def _modes(r: dict[str, Any]) -> str | None:
     return ", ".join(f"{m} {v:.0%}" for m, v in modes.items()) if modes else None
 
 
+ORACLE = "object poses (simulator oracle)"
+
+
+def _inputs(r: dict[str, Any]) -> str | None:
+    """What a policy read, in words; None for an evaluation from before eval recorded it."""
+    seen = r.get("inputs")
+    if not seen:
+        return None
+    keys = seen.get("observations", [])
+    cams = [k.rsplit(".", 1)[-1] for k in keys if k.startswith("observation.images.")]
+    words = (["state"] if "observation.state" in keys else []) + (
+        [ORACLE] if "observation.environment_state" in keys else []) + (
+        [f"camera{'s' if len(cams) > 1 else ''} {' + '.join(cams)}"] if cams else [])
+    return ", ".join(words + ([seen["task"]] if seen.get("task") else []))
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     extra = [(h, f) for h, f in EXTRA if any(f(r) is not None for r in rows)]
     if any(_modes(r) for r in rows):
         extra.append(("failures", _modes))
+    if any(_inputs(r) for r in rows):
+        extra.append(("reads", _inputs))
     lines = [
         "| policy | success | 95% interval | collisions | mean length | latency / chunk (p50) |"
         + "".join(f" {h} |" for h, _ in extra),
@@ -56,6 +74,10 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             f"| {coll} | {r['mean_length']:.0f} | {r['latency_ms_p50']:.1f} ms |"
             + "".join(f" {_pct(f(r))} |" for _, f in extra)
         )
+    if any(ORACLE in (_inputs(r) or "") for r in rows):
+        lines += ["", f"{ORACLE}: observation.environment_state, each object's pose read from the simulator "
+                  "(policy.environment_state=true); a real robot has no such sensor, so these rows are not what "
+                  "the policy does from its cameras."]
     families = sorted({name for r in rows for name in r.get("per_instruction", {})})
     if families:  # success per instruction family (the instructed choices)
         lines += ["", "Success per instruction family (following rate in brackets):", "",

@@ -211,7 +211,7 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                              phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"),
                              camera_codec=args.get("camera_codec"))
         out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation"),
-                    "execution": policy.execution()})
+                    "execution": policy.execution(), "inputs": policy.inputs()})
     robot.disconnect()
     env.close()
     return out

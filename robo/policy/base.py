@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from robo.dataset.features import IMAGE_PREFIX, STATE_KEYS
+from robo.dataset.features import ENV_STATE, IMAGE_PREFIX, STATE
 from robo.errors import RoboError
 from robo.policy.config import PolicyConfig, camera_keys
 from robo.policy.normalize import Normalizer
@@ -64,6 +64,18 @@ def resize_images(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     return y.reshape(*lead, *y.shape[-3:])
 
 
+def state_keys(config: PolicyConfig, features: Mapping[str, Any]) -> list[str]:
+    """The state features a policy reads: observation.state (policy.state), and the simulator's
+    object poses only when its config asks (policy.environment_state: an oracle, never by default)."""
+    keys = [STATE] if config.state and STATE in features else []
+    if config.environment_state:
+        if ENV_STATE not in features:
+            raise RoboError(f"policy.environment_state=true: the dataset has no {ENV_STATE} (record it with "
+                            "env.environment_state=true, or set policy.environment_state=false)")
+        keys.append(ENV_STATE)
+    return keys
+
+
 class Policy(nn.Module):
     """Base class: features, normalisation, observation windows, the action queue."""
 
@@ -77,7 +89,7 @@ class Policy(nn.Module):
         if "action" not in features:
             raise RoboError("dataset features have no 'action': a policy needs one to learn")
         self.action_dim = _numel(features["action"]["shape"])
-        self.state_keys = [k for k in STATE_KEYS if k in features] if config.state else []
+        self.state_keys = state_keys(config, features)
         self.image_keys = camera_keys(config, list(features))
         self.state_dim = sum(_numel(features[k]["shape"]) for k in self.state_keys)
         self.task_words = [w.lower() for w in config.task_words]
@@ -287,6 +299,13 @@ class Policy(nn.Module):
         if hasattr(self, "predict_guided"):
             out["rtc"] = self._rtc
         return out
+
+    def inputs(self) -> dict:
+        """What the policy reads (eval records it, the report states it): its observation features, and
+        the task as the instruction's text (a language model), as task words, or not at all."""
+        task = ("instruction" if type(self.config).reads_instruction else
+                "task words" if self.task_words else None)
+        return {"observations": list(self.input_keys), "task": task}
 
     def execution_changed(self) -> None:
         """Hook: rebuild what derives from the inference settings (e.g. a sampling plan)."""

@@ -55,6 +55,9 @@ class PolicyConfig(Schema):
     normalization: dict[str, str] = param("mode per feature type (STATE, VISUAL, ACTION) or exact feature key: "
                                           "mean_std | min_max (to [-1, 1]) | identity")
     state: bool = param("read observation.state; false: cameras (and task words) only")
+    environment_state: bool = param("read observation.environment_state when the dataset has it: the objects' "
+                                    "poses from the simulator, an oracle a real robot does not have (deploy "
+                                    "asks the robot for it); false: never read, even when recorded")
     state_noise: float = param("training only: std of Gaussian noise added to the normalised observation.state, "
                                "so the arm's pose alone cannot pick out the demonstration to replay; 0: none", min=0)
     vision: VisionConfig = param("camera encoder")

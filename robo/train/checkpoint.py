@@ -299,6 +299,9 @@ def read_config(directory: str | Path) -> dict[str, Any]:
         added = {**ADDED_POLICY_KEYS, **ADDED_KEYS_OF.get(config["policy"].get("name"), {})}
         for key, value in added.items():
             config["policy"].setdefault(key, value)
+        # before it was opt-in, a policy read the environment state whenever its dataset had it
+        recorded = "observation.environment_state" in (config.get("features") or {})
+        config["policy"].setdefault("environment_state", recorded and bool(config["policy"]["state"]))
     return config
 
 

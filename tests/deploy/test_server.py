@@ -165,3 +165,32 @@ def test_a_thousand_malformed_frames_never_stall_a_good_client(serving):
     assert answered + closed == 1000 and answered > 900 and closed >= 20  # oversize frames close
     assert len(served) > 20 and worst[0] < 5.0, (len(served), worst[0])
     assert rss_mb() - rss0 < 200
+
+
+def test_a_policy_trained_on_the_simulators_object_state_says_so_at_connect(tmp_path):
+    """The handshake names observation.environment_state as something the robot must send, and
+    `robo deploy run` on a robot that has no such reading stops with that said."""
+    from types import SimpleNamespace
+
+    from deploy_helpers import OBSTACLE, checkpoint
+
+    from robo.deploy.run import _check_fit
+
+    feats = {**OBSTACLE, "observation.environment_state": {"dtype": "float32", "shape": [3], "names": None}}
+    plain = checkpoint(tmp_path / "plain", "bc", feats, cameras=[])
+    oracle = checkpoint(tmp_path / "oracle", "bc", feats, cameras=[], environment_state=True)
+    metas = {}
+    for name, ckpt in (("plain", plain), ("oracle", oracle)):
+        server = Running(ckpt)
+        try:
+            metas[name] = PolicyClient("127.0.0.1", server.port).connect()
+        finally:
+            server.close()
+    assert metas["plain"]["robo"]["requires"] == []
+    assert "observation.environment_state" not in metas["plain"]["robo"]["features"]
+    assert metas["oracle"]["robo"]["requires"] == ["observation.environment_state"]
+    arm = SimpleNamespace(features=OBSTACLE, joints=["x", "y"], fps=30)
+    _check_fit(metas["plain"], arm)  # the robot's own sensors are enough
+    with pytest.raises(RoboError, match="reads 'observation.environment_state', which this robot does not observe "
+                       r"\(the simulator's object poses"):
+        _check_fit(metas["oracle"], arm)

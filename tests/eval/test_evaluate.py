@@ -48,6 +48,7 @@ def test_eval_writes_metrics_episodes_rollouts_and_overlay(trained):
     assert len((tmp / "out" / "episodes.jsonl").read_text().splitlines()) == 2
     assert len(list((tmp / "out" / "rollouts").glob("*.mp4"))) == 1
     assert (tmp / "out" / "overlay.png").stat().st_size > 1000
+    assert metrics["inputs"] == {"observations": ["observation.state"], "task": None}  # the report's "reads"
 
 
 def test_eval_overrides_inference_settings_and_records_them(trained):

@@ -19,8 +19,8 @@ STATS = {k: {"mean": [0.0] * n, "std": [1.0] * n, "min": [-1.0] * n, "max": [1.0
 
 def test_a_checkpoint_is_timed_on_its_own_features_and_told_the_task(tmp_path):
     bench = load_benchmark("policy_latency")
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, grounding_contrast=True,
-                      instruction_tokens=False)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, entity_grounding=True,
+                      grounding_contrast=True, instruction_tokens=False)
     save_checkpoint(tmp_path / "vla", make_policy(cfg, FEATS, STATS), stats=STATS, fps=30, step=1)
     policy = load_policy(tmp_path / "vla").eval()
     obs = bench.checkpoint_obs(policy, str(tmp_path / "vla"), "put the red cube on the right pad")
@@ -49,7 +49,7 @@ def test_a_camera_checkpoint_is_refused_in_one_line():
 
 def test_the_script_prints_the_checkpoints_row_with_its_goal_and_parameters(tmp_path, monkeypatch, capsys):
     bench = load_benchmark("policy_latency")
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, entity_grounding=True)
     save_checkpoint(tmp_path / "vla", make_policy(cfg, FEATS, STATS), stats=STATS, fps=30, step=1)
     monkeypatch.setattr("sys.argv", ["policy_latency.py", "--policies", "--checkpoint", str(tmp_path / "vla"),
                                      "--repeats", "2", "--rounds", "1", "--task", "put the red cube on the left pad"])

@@ -117,3 +117,25 @@ def test_the_run_record_names_the_commit_and_ignores_the_pipelines_own_outputs(t
     assert run["commit"] == head and run["machine"]["cores"] >= 1 and run["versions"]["torch"]
     (repo / "conf" / "train" / "default.yaml").write_text("steps: 1\n")
     assert provenance.record(repo)["commit"] == head + "-dirty"
+
+
+def test_the_report_states_each_policys_inputs_and_marks_the_oracle(tmp_path: Path) -> None:
+    base = {"episodes": 2, "success_rate": 0.5, "success_ci_low": 0.1, "success_ci_high": 0.9, "mean_length": 9,
+            "latency_ms_p50": 3.0}
+    cams = ["observation.state", "observation.images.top", "observation.images.wrist"]
+    rows = {"vla": {**base, "inputs": {"observations": cams, "task": "instruction"}},
+            "flow_task_id": {**base, "inputs": {"observations": cams, "task": "task words"}},
+            "oracle": {**base, "inputs": {"observations": ["observation.state", "observation.environment_state"],
+                                          "task": None}}}
+    for policy, m in rows.items():
+        (tmp_path / "eval" / policy).mkdir(parents=True)
+        (tmp_path / "eval" / policy / "metrics.json").write_text(json.dumps(m))
+    report(tmp_path / "eval", ["vla", "flow_task_id"], tmp_path / "rep", preset("report"))
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "| vla | 50% | 10%–90% | – | 9 | 3.0 ms | state, cameras top + wrist, instruction |" in table
+    assert "| flow_task_id | 50% | 10%–90% | – | 9 | 3.0 ms | state, cameras top + wrist, task words |" in table
+    assert "oracle" not in table
+    report(tmp_path / "eval", ["vla", "oracle"], tmp_path / "rep", preset("report"))
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "| oracle | 50% | 10%–90% | – | 9 | 3.0 ms | state, object poses (simulator oracle) |" in table
+    assert "a real robot has no such sensor" in table

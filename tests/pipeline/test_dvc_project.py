@@ -33,8 +33,8 @@ def test_paths_are_never_written_twice() -> None:
         assert not re.search(rf"(?<![\w/$]){re.escape(value)}(?![\w])", text), value
 
 
-PIPELINES = {"pick_place": "pick_place", "language": "pick_place_multi", "aloha": "aloha_transfer_cube",
-             "metaworld": "metaworld"}  # folder -> its task
+PIPELINES = {"pick_place": "pick_place", "language": "pick_place_multi", "language_oracle": "pick_place_multi",
+             "aloha": "aloha_transfer_cube", "metaworld": "metaworld"}  # folder -> its task
 
 
 @pytest.mark.parametrize("name", sorted(PIPELINES))
@@ -58,37 +58,38 @@ def test_task_pipeline_params_are_fresh(tmp_path: Path, name: str) -> None:
     assert yaml.safe_load(fresh.read_text())["env"]["name"] == PIPELINES[name]
 
 
-def test_language_pipeline_compares_vla_with_its_controls() -> None:
+def test_language_pipeline_compares_vla_with_its_controls_from_the_cameras() -> None:
     params = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
     assert params["pipeline"]["policies"] == ["vla", "flow_task_id", "flow"]
     words = params["policies"]["flow_task_id"]["task_words"]
     assert words == [*params["env"]["objects"], *params["env"]["targets"]]
     assert params["policies"]["flow"]["task_words"] == [] and params["policies"]["flow_task_id"]["name"] == "flow"
     assert set(params["eval"]["ablations"]) == {"blank", "swap"}
+    # what a robot has: its cameras and joints; the simulator's object poses are neither recorded nor read
+    assert params["env"]["environment_state"] is False
+    policies = params["pipeline"]["policies"]
+    assert all(params["policies"][p]["cameras"] is None for p in policies)
+    assert not any(params["policies"][p]["environment_state"] for p in policies)
+    vla = params["policies"]["vla"]
+    assert vla["instruction_tokens"] and not (vla["entity_tokens"] or vla["entity_grounding"]
+                                              or vla["grounding_contrast"])
+    assert params["paths"]["root"] == "pipelines/language/data"
+
+
+def test_the_oracle_language_preset_is_the_language_one_reading_the_simulators_poses() -> None:
+    cams = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
+    poses = yaml.safe_load((ROOT / "pipelines" / "language_oracle" / "params.yaml").read_text())
+    assert poses["env"]["environment_state"] is True
+    # every policy asks for the oracle by name and reads no camera: the comparison is of how each is told the task
+    assert all(poses["policies"][p]["environment_state"] for p in poses["pipeline"]["policies"])
+    assert [poses["policies"][p]["cameras"] for p in ("vla", "flow_task_id", "flow")] == [[], [], []]
+    assert poses["policies"]["vla"]["entity_grounding"] and poses["record"]["instructions_per_scene"] == 3
+    assert poses["policies"]["vla"]["grounding_contrast"] and not poses["policies"]["vla"]["instruction_tokens"]
     # the swapped-instruction target (>= 90% followed) on as many episodes as the main figures
-    assert params["eval"]["ablation_episodes"] == params["eval"]["episodes"] == 50
-    # the three read the same observations (the arm's state and the objects' poses), so the
-    # comparison is of how each is told the task
-    assert params["env"]["environment_state"] is True
-    assert [params["policies"][p]["cameras"] for p in ("vla", "flow_task_id", "flow")] == [[], [], []]
-    assert params["policies"]["vla"]["entity_grounding"] and params["record"]["instructions_per_scene"] == 3
-    # told the task through the grounding alone, left pad against right pad by their distinctive words
-    assert params["policies"]["vla"]["grounding_contrast"] and not params["policies"]["vla"]["instruction_tokens"]
-
-
-def test_the_camera_language_preset_is_the_language_one_from_the_cameras_without_the_poses(tmp_path: Path) -> None:
-    from robo.config.compose import write_params
-
-    poses = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
-    write_params(tmp_path / "params.yaml", ["+experiment=language_cameras_cpu"], ROOT)
-    cams = yaml.safe_load((tmp_path / "params.yaml").read_text())
-    assert cams["env"]["name"] == "pick_place_multi" and cams["env"]["environment_state"] is False
+    assert poses["eval"]["ablation_episodes"] == poses["eval"]["episodes"] == 50
+    assert poses["paths"]["root"] == "pipelines/language_oracle/data"
+    # the same task, chunks and training budget as the camera preset
     assert cams["pipeline"]["policies"] == poses["pipeline"]["policies"]
-    assert all(cams["policies"][p]["cameras"] is None for p in cams["pipeline"]["policies"])
-    assert not cams["policies"]["vla"]["entity_tokens"] and cams["policies"]["vla"]["steps_factor"] == 1
-    assert cams["policies"]["vla"]["instruction_tokens"] and not cams["policies"]["vla"]["grounding_contrast"]
-    assert cams["paths"]["root"] == "pipelines/language_cameras/data"
-    # everything else as the poses preset: the same task, chunks and training budget
     assert cams["env"]["instructions"] == poses["env"]["instructions"]
     assert cams["train"]["steps"] == poses["train"]["steps"]
     assert cams["policies"]["vla"]["horizon"] == poses["policies"]["vla"]["horizon"] == 32

@@ -12,7 +12,7 @@ from robo_testing import ROOT, clone_project, git, wait_for_queue
 from robo_testing import dvc as _dvc
 
 
-@pytest.mark.parametrize("name", ["pick_place", "language"])
+@pytest.mark.parametrize("name", ["pick_place", "language", "language_oracle"])
 def test_each_task_pipeline_is_its_own_dvc_project(name: str) -> None:
     from robo.config.pipelines import project_problems
 

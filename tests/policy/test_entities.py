@@ -31,7 +31,7 @@ def test_the_names_say_the_entities():
 
 
 @pytest.mark.parametrize("feature, message", [
-    (None, "has no observation.environment_state"),
+    (None, "does not read observation.environment_state"),
     ({"shape": [2], "names": ["red.x", "redy"]}, "field 'redy' is not named entity.field"),
     ({"shape": [3], "names": ["red.x", "red.y"]}, "do not name its 3 fields"),
     ({"shape": [2]}, "do not name its 2 fields"),
@@ -45,12 +45,18 @@ def test_unusable_names_are_one_line_errors(feature, message):
 def test_a_dataset_without_environment_state_is_a_one_line_error():
     feats = {k: v for k, v in FEATS.items() if k != "observation.environment_state"}
     stats = {k: v for k, v in STATS.items() if k != "observation.environment_state"}
-    with pytest.raises(RoboError, match="entity_tokens: the dataset has no observation.environment_state"):
-        make_policy(tiny_policy("vla", cameras=[], entity_tokens=True), feats, stats)
+    with pytest.raises(RoboError, match="environment_state=true: the dataset has no observation.environment_state"):
+        make_policy(tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True), feats, stats)
+
+
+def test_entity_tokens_need_the_policy_to_read_the_environment_state():
+    with pytest.raises(RoboError, match="entity_tokens: the policy does not read observation.environment_state "
+                       r"\(set policy.environment_state=true"):
+        make_policy(tiny_policy("vla", cameras=[], entity_tokens=True), FEATS, STATS)
 
 
 def test_each_token_reads_its_own_entity_only():
-    policy = make_policy(tiny_policy("vla", cameras=[], entity_tokens=True), FEATS, STATS)
+    policy = make_policy(tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True), FEATS, STATS)
     assert policy.entity_tokens.entities == ["red", "green", "blue", "left_pad"]
     assert policy.state_in.in_features == 2  # the arm's state token no longer carries the objects
     state = torch.randn(4, 8)
@@ -69,7 +75,7 @@ def nearest_told(steps: int, seed: int = 0, **values) -> float:
     observation.environment_state, the instruction names one, the chunk goes to it. The share of
     fresh draws whose first action is nearest the named object."""
     torch.manual_seed(seed)
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, **values)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, **values)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
 
     def draw(b):
@@ -136,13 +142,14 @@ def test_entity_tokens_with_a_backbone_is_a_config_error():
     from robo.errors import ConfigError
 
     with pytest.raises(ConfigError, match="entity_tokens.*set entity_tokens false with backbone.path"):
-        tiny_policy("vla", cameras=[], entity_tokens=True, backbone={"path": "/nowhere"})
+        tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, backbone={"path": "/nowhere"})
 
 
 def test_without_instruction_tokens_the_grounding_alone_tells_the_object():
     """instruction_tokens: false keeps the instruction's tokens out of the prefix (the arm's state
     token and the entity tokens only), and grounded vla still learns which object it is told."""
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, instruction_tokens=False)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, entity_grounding=True,
+                      instruction_tokens=False)
     policy = make_policy(cfg, FEATS, STATS)
     obs = {"observation.state": torch.zeros(2, 1, 2), "observation.environment_state": torch.zeros(2, 1, 8)}
     prefix, pad = policy.encode_prefix(obs, {"task": ["put the red cube on the left pad", ""]})
@@ -156,7 +163,7 @@ def test_no_instruction_tokens_without_grounding_is_a_config_error():
     from robo.errors import ConfigError
 
     with pytest.raises(ConfigError, match="instruction_tokens.*nothing that reads the instruction"):
-        tiny_policy("vla", cameras=[], entity_tokens=True, instruction_tokens=False)
+        tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, instruction_tokens=False)
 
 
 PAD_NAMES = [f"{e}.{v}" for e in (*COLOURS, "left_pad", "right_pad") for v in "xy"]
@@ -171,8 +178,8 @@ def nearest_pad_told(steps: int, seed: int = 0, **values) -> tuple[float, float]
     instruction names (left or right; two phrasings). The share of fresh draws whose first action is
     nearest the named pad: in the training phrasings, and in a held-out one."""
     torch.manual_seed(seed)
-    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, entity_grounding=True, instruction_tokens=False,
-                      **values)
+    cfg = tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, entity_grounding=True,
+                      instruction_tokens=False, **values)
     t, h = cfg.n_obs_steps, len(cfg.action_delta_indices())
 
     def draw(b, phrasings):
@@ -241,4 +248,4 @@ def test_contrast_without_grounding_is_a_config_error():
     from robo.errors import ConfigError
 
     with pytest.raises(ConfigError, match="grounding_contrast.*set entity_grounding true too"):
-        tiny_policy("vla", cameras=[], entity_tokens=True, grounding_contrast=True)
+        tiny_policy("vla", cameras=[], entity_tokens=True, environment_state=True, grounding_contrast=True)

@@ -214,6 +214,32 @@ def test_observation_from_env_layout():
     assert torch.allclose(policy.predict_action_chunk(raw), policy.predict_action_chunk(batch))
 
 
+ENV_FEATS = {**FEATS, "observation.environment_state": {"dtype": "float32", "shape": [6], "names": None}}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_simulators_object_state_reaches_a_policy_only_when_it_asks(name):
+    """observation.environment_state is an oracle: recorded or not, a policy reads it only with
+    policy.environment_state=true, and then its chunk depends on it."""
+    torch.manual_seed(0)
+    stats = table_stats(ENV_FEATS)
+    plain = make_policy(tiny_policy(name), ENV_FEATS, stats).eval()
+    assert "observation.environment_state" not in plain.input_keys
+    oracle = make_policy(tiny_policy(name, environment_state=True), ENV_FEATS, stats).eval()
+    assert oracle.input_keys[:2] == ["observation.state", "observation.environment_state"]
+    obs = {"observation.state": torch.zeros(2, 4), "observation.images.top": torch.rand(2, 3, 32, 32),
+           "task": ["go left"] * 2}
+    chunks = []
+    for policy in (plain, oracle):
+        for env_state in (torch.zeros(2, 6), torch.full((2, 6), 3.0)):
+            g = torch.Generator().manual_seed(3)
+            chunks.append(policy.predict_action_chunk({**obs, "observation.environment_state": env_state},
+                                                      generator=g))
+    assert torch.equal(chunks[0], chunks[1]) and not torch.equal(chunks[2], chunks[3])
+    with pytest.raises(RoboError, match="environment_state=true: the dataset has no observation.environment_state"):
+        make_policy(tiny_policy(name, environment_state=True), FEATS, table_stats(FEATS))
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_a_policy_without_state_ignores_the_arm_pose(name):
     torch.manual_seed(0)

@@ -145,7 +145,7 @@ def test_a_checkpoint_from_before_the_state_keys_loads_and_acts_the_same(trained
     old = tmp_path / "old"
     shutil.copytree(trained["diffusion"], old)
     config = json.loads((old / ckpt.CONFIG).read_text())
-    for key in ckpt.ADDED_POLICY_KEYS:
+    for key in [*ckpt.ADDED_POLICY_KEYS, "environment_state"]:
         del config["policy"][key]
     (old / ckpt.CONFIG).write_text(json.dumps(config))
     obs = {"observation.state": torch.randn(3, 4), "observation.images.top": torch.rand(3, 3, 32, 32)}
@@ -153,3 +153,8 @@ def test_a_checkpoint_from_before_the_state_keys_loads_and_acts_the_same(trained
     before = ckpt.load_policy(old).predict_action_chunk(obs, torch.Generator().manual_seed(7))
     assert torch.equal(now, before)
     assert ckpt.read_config(old)["policy"]["state"] is True
+    assert ckpt.read_config(old)["policy"]["environment_state"] is False  # its dataset had none
+    # one from before environment_state was opt-in, on a dataset that had it: it read it, and still does
+    config["features"]["observation.environment_state"] = {"dtype": "float32", "shape": [3], "names": None}
+    (old / ckpt.CONFIG).write_text(json.dumps(config))
+    assert ckpt.read_config(old)["policy"]["environment_state"] is True

@@ -31,8 +31,9 @@ from robo.errors import RoboError
 def entity_layout(feature: Mapping[str, Any] | None) -> list[tuple[str, list[int]]]:
     """[(entity, indices of its fields)] in first-appearance order, from the feature's names."""
     if feature is None:
-        raise RoboError(f"policy.entity_tokens: the dataset has no {ENV_STATE} (record it, e.g. "
-                        "env.environment_state=true, or set policy.entity_tokens=false)")
+        raise RoboError(f"policy.entity_tokens: the policy does not read {ENV_STATE} (set "
+                        "policy.environment_state=true, recorded with env.environment_state=true; or set "
+                        "policy.entity_tokens=false)")
     names = feature.get("names")
     if isinstance(names, Mapping) and len(names) == 1:  # LeRobot also writes {"axes": [...]}
         names = next(iter(names.values()))

@@ -1,0 +1,566 @@
+paths:
+  root: pipelines/language_oracle/data
+  reports: pipelines/language_oracle/reports
+  calibration: pipelines/language_oracle/data/calibration
+  raw_dataset: pipelines/language_oracle/data/raw
+  validation: pipelines/language_oracle/reports/validate.json
+  annotated_dataset: pipelines/language_oracle/data/annotated
+  dataset: pipelines/language_oracle/data/dataset
+  checkpoints: pipelines/language_oracle/data/checkpoints
+  checkpoint: pipelines/language_oracle/data/checkpoints/diffusion
+  trainings: pipelines/language_oracle/reports/train
+  training: pipelines/language_oracle/reports/train/diffusion
+  evaluations: pipelines/language_oracle/reports/eval
+  evaluation: pipelines/language_oracle/reports/eval/diffusion
+  report: pipelines/language_oracle/reports/report
+  deployments: pipelines/language_oracle/reports/deploy
+  deployment: pipelines/language_oracle/reports/deploy/diffusion
+env:
+  name: pick_place_multi
+  task: put the named cube on the named pad
+  instructions:
+  - put the {object} cube on the {target} pad
+  - place the {object} block onto the {target} target
+  - move the {object} cube to the {target} pad
+  heldout_instructions:
+  - pick up the {object} cube and set it on the {target} pad
+  - the {target} pad needs the {object} block
+  fps: 30
+  physics_substeps: 10
+  episode_seconds: 8.0
+  cameras:
+  - top
+  - wrist
+  image_size: 96
+  objects:
+  - red
+  - green
+  - blue
+  targets:
+  - left
+  - right
+  target_centers:
+  - - 0.11
+    - 0.175
+  - - 0.11
+    - -0.175
+  target_jitter:
+  - 0.01
+  - 0.01
+  target_size: 0.07
+  cube_x:
+  - 0.11
+  - 0.21
+  cube_y:
+  - -0.1
+  - 0.1
+  cube_yaw:
+  - -0.785
+  - 0.785
+  cube_size: 0.03
+  cube_spacing: 0.065
+  expert_speed: 1.0
+  environment_state: true
+  expert_roll_noise: 0.5
+  expert_approach_noise: 0.0
+robot:
+  name: sim
+  id: sim_arm_0
+  stuck_motors: []
+teleop:
+  name: scripted
+policy:
+  name: diffusion
+  n_obs_steps: 2
+  horizon: 16
+  n_action_steps: 8
+  cameras: null
+  normalization:
+    STATE: min_max
+    VISUAL: mean_std
+    ACTION: min_max
+  state: true
+  environment_state: false
+  state_noise: 0.0
+  vision:
+    channels:
+    - 32
+    - 64
+    - 128
+    blocks: 1
+    norm: group
+    maxpool: true
+    keypoints: 32
+    feature_dim: 64
+    resize: null
+    crop: null
+    pretrained: null
+  lr: 0.001
+  weight_decay: 1.0e-06
+  steps_factor: 1.0
+  mask_padding: false
+  task_words: []
+  film: false
+  use_ema: true
+  ema_power: 0.75
+  ema_max_decay: 0.9999
+  down_dims:
+  - 32
+  - 64
+  - 128
+  kernel_size: 5
+  n_groups: 8
+  time_embed_dim: 128
+  num_inference_steps: 10
+  num_train_timesteps: 100
+  beta_schedule: squaredcos_cap_v2
+  beta_start: 0.0001
+  beta_end: 0.02
+  prediction_type: sample
+  clip_sample: true
+  clip_sample_range: 1.0
+tracking:
+  enabled: true
+  uri: null
+  experiment: robo
+  required: true
+pipeline:
+  policies:
+  - vla
+  - flow_task_id
+  - flow
+  deployed:
+  - vla
+calibrate:
+  overwrite: true
+  min_range_ticks: 200
+  sweep_seconds: 1.5
+record:
+  episodes: 180
+  seed: 0
+  resume: false
+  overwrite: false
+  discard_failed: true
+  max_attempts: 5
+  instructions_per_scene: 3
+  realtime: false
+  video_codec: h264
+  max_file_mb: 0.5
+import:
+  source: null
+  layout: auto
+  fps: null
+  task: null
+  state_keys: null
+  cameras: null
+  robot_type: null
+  overwrite: false
+  video_codec: h264
+  max_file_mb: 0.5
+validate:
+  dataset: pipelines/language_oracle/data/raw
+  check_videos: true
+  tolerance_s: 0.0001
+  stats_rtol: 0.0001
+  calibration: pipelines/language_oracle/data/calibration/sim_arm_0.json
+  calibration_margin: 0.0
+  clear_quarantine: false
+annotate:
+  source: template
+  file: null
+  templates:
+  - put the {object} cube on the {target} pad
+  - place the {object} block onto the {target} target
+  - move the {object} cube to the {target} pad
+stats:
+  image_samples_per_episode: 20
+  bins: 4096
+  compact: true
+train:
+  steps: 3000
+  batch_size: 32
+  lr: null
+  weight_decay: null
+  betas:
+  - 0.95
+  - 0.999
+  warmup_steps: 100
+  min_lr_ratio: 0.0
+  grad_clip: 10.0
+  precision: 32-true
+  compile: false
+  channels_last: true
+  seed: 0
+  deterministic: true
+  accelerator: auto
+  devices: auto
+  strategy: auto
+  num_nodes: 1
+  loader:
+    mode: auto
+    cache_gb: null
+    workers: null
+    segment_frames: 32
+    shuffle_segments: 32
+  threads: null
+  resume: false
+  stop_after: null
+  save_every: 500
+  keep_checkpoints: 2
+  log_every: 25
+  val_episodes: 9
+  val_every: 500
+  val_batches: 8
+eval:
+  episodes: 50
+  seed: 100000
+  workers: 2
+  videos: 3
+  n_action_steps: null
+  temporal_ensemble: null
+  num_inference_steps: null
+  guidance_scale: null
+  rtc: false
+  instructions: both
+  ablations:
+  - blank
+  - swap
+  ablation_episodes: 50
+  camera_codec: true
+  overlay_demos: 40
+  device: cpu
+report:
+  title: Policy comparison
+deploy:
+  action: serve
+  host: 127.0.0.1
+  port: 8000
+  token_env: ROBO_DEPLOY_TOKEN
+  token_file: null
+  tls_cert_file: null
+  tls_key_file: null
+  tls_ca_file: null
+  max_frame_mb: 16.0
+  max_connections: 16
+  workers: 1
+  max_instruction_chars: 1000
+  mode: async
+  chunk_threshold: 0.5
+  similarity: 0.01
+  aggregate: weighted_average
+  rtc: false
+  rtc_guidance: estimate
+  deadline_ms: 1000.0
+  instruction: null
+  episodes: 2
+  seed: 300000
+  extra_latency_ms: 0.0
+  latencies_ms:
+  - 300.0
+  modes:
+  - sync
+  - async
+  - async_rtc
+  episode_seconds: 10.0
+policies:
+  bc:
+    name: bc
+    n_obs_steps: 1
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: false
+    state_noise: 0.0
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    steps_factor: 1.0
+    mask_padding: false
+    task_words: []
+    film: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    hidden_dims:
+    - 256
+    - 256
+    - 256
+    dropout: 0.0
+  act:
+    name: act
+    n_obs_steps: 1
+    horizon: 32
+    n_action_steps: 16
+    cameras: null
+    normalization:
+      STATE: mean_std
+      VISUAL: mean_std
+      ACTION: mean_std
+    state: true
+    environment_state: false
+    state_noise: 0.0
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.0005
+    weight_decay: 0.0001
+    steps_factor: 1.0
+    mask_padding: true
+    task_words: []
+    film: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_encoder_layers: 2
+    n_decoder_layers: 1
+    n_vae_encoder_layers: 1
+    latent_dim: 32
+    use_vae: true
+    kl_weight: 10.0
+    dropout: 0.0
+    temporal_ensemble_coeff: null
+  diffusion:
+    name: diffusion
+    n_obs_steps: 2
+    horizon: 16
+    n_action_steps: 8
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: false
+    state_noise: 0.0
+    vision:
+      channels:
+      - 32
+      - 64
+      - 128
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    steps_factor: 1.0
+    mask_padding: false
+    task_words: []
+    film: false
+    use_ema: true
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    down_dims:
+    - 32
+    - 64
+    - 128
+    kernel_size: 5
+    n_groups: 8
+    time_embed_dim: 128
+    num_inference_steps: 10
+    num_train_timesteps: 100
+    beta_schedule: squaredcos_cap_v2
+    beta_start: 0.0001
+    beta_end: 0.02
+    prediction_type: sample
+    clip_sample: true
+    clip_sample_range: 1.0
+  flow:
+    name: flow
+    n_obs_steps: 2
+    horizon: 32
+    n_action_steps: 31
+    cameras: []
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: true
+    state_noise: 0.0
+    vision:
+      channels:
+      - 16
+      - 32
+      - 64
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    steps_factor: 1.0
+    mask_padding: false
+    task_words: []
+    film: false
+    use_ema: true
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    down_dims:
+    - 32
+    - 64
+    - 128
+    kernel_size: 5
+    n_groups: 8
+    time_embed_dim: 128
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999
+    time_scale: 1000.0
+    prediction_type: velocity
+    clip_sample: false
+    clip_sample_range: 1.0
+  vla:
+    name: vla
+    n_obs_steps: 1
+    horizon: 32
+    n_action_steps: 31
+    cameras: []
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: true
+    state_noise: 0.0
+    vision:
+      channels:
+      - 16
+      - 32
+      - 64
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 0.0001
+    steps_factor: 2.0
+    mask_padding: false
+    task_words: []
+    film: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    encoder: all-MiniLM-L6-v2
+    max_tokens: 24
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_prefix_layers: 2
+    n_expert_layers: 3
+    image_grid: 4
+    keypoint_tokens: false
+    entity_tokens: true
+    entity_grounding: true
+    grounding_contrast: true
+    instruction_tokens: false
+    dropout: 0.0
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999
+    instruction_dropout: 0.0
+    guidance_scale: 1.0
+    backbone:
+      path: null
+      layers: null
+      freeze: true
+      dtype: float32
+  flow_task_id:
+    name: flow
+    n_obs_steps: 2
+    horizon: 32
+    n_action_steps: 31
+    cameras: []
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: true
+    state_noise: 0.0
+    vision:
+      channels:
+      - 16
+      - 32
+      - 64
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.001
+    weight_decay: 1.0e-06
+    steps_factor: 1.0
+    mask_padding: false
+    task_words:
+    - red
+    - green
+    - blue
+    - left
+    - right
+    film: false
+    use_ema: true
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    down_dims:
+    - 32
+    - 64
+    - 128
+    kernel_size: 5
+    n_groups: 8
+    time_embed_dim: 128
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999
+    time_scale: 1000.0
+    prediction_type: velocity
+    clip_sample: false
+    clip_sample_range: 1.0
