@@ -26,6 +26,7 @@ env:
   heldout_instructions:
   - steer {expert_side} of the obstacle
   - go past the pole on the {expert_side}
+  heldout_families: {}
   fps: 30
   physics_substeps: 10
   episode_seconds: 4.0

@@ -6,6 +6,7 @@ instructions:
   - pick up the cube with the right gripper and hand it to the left one
 heldout_instructions:
   - hand the red cube over to the left arm
+heldout_families: {}             # more held-out phrasings by family, each reported on its own
 fps: 50
 physics_substeps: 10
 episode_seconds: 8.0      # 400 steps, as the ACT paper's scripted episodes

@@ -9,6 +9,7 @@ instructions:                    # {goal}: the episode's goal phrase (robo/env/m
 heldout_instructions:            # eval only
   - "now {goal}"
   - "{goal}, please"
+heldout_families: {}             # more held-out phrasings by family, each reported on its own
 fps: 80                          # Meta-World's own rate: frame_skip 5 x 2.5 ms
 physics_substeps: 5
 episode_seconds: 6.25            # Meta-World's 500 steps; success ends an episode sooner

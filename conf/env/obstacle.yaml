@@ -8,6 +8,7 @@ instructions:                    # {expert_side}: left or right, the side the ex
 heldout_instructions:            # eval only
   - steer {expert_side} of the obstacle
   - go past the pole on the {expert_side}
+heldout_families: {}             # more held-out phrasings by family, each reported on its own
 fps: 30
 physics_substeps: 10
 episode_seconds: 4.0

@@ -6,6 +6,7 @@ instructions:
   - drop the cube in the bin
 heldout_instructions:
   - move the block into the bin
+heldout_families: {}             # more held-out phrasings by family, each reported on its own
 fps: 30
 physics_substeps: 10
 episode_seconds: 7.0

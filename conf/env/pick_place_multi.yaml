@@ -4,9 +4,22 @@ instructions:                    # {object}: a colour of `objects`; {target}: a 
   - put the {object} cube on the {target} pad
   - place the {object} block onto the {target} target
   - move the {object} cube to the {target} pad
-heldout_instructions:            # eval only
+heldout_instructions:            # eval only: paraphrases in the dataset's words
   - pick up the {object} cube and set it on the {target} pad
   - the {target} pad needs the {object} block
+heldout_families:                # eval only, each reported on its own: language, not vocabulary
+  synonyms:                      # words no training phrasing has for the cube and the pad
+    - put the {object} square on the {target} mat
+    - set the {object} cuboid down on the {target} tray
+  reordered:                     # the pad named before the cube
+    - onto the {target} pad, the {object} cube
+    - the {target} pad is where the {object} cube goes
+  distractor:                    # another cube named, not to be moved
+    - leave the {other_object} cube where it is and put the {object} cube on the {target} pad
+    - do not touch the {other_object} cube; put the {object} cube on the {target} pad
+  spatial:                       # the pad by where it is
+    - put the {object} cube on the pad on the {target}
+    - the {object} cube belongs on the pad to the {target}
 fps: 30
 physics_substeps: 10
 episode_seconds: 8.0             # the expert takes ~4.8 s (pick_place's plan), pads are a little further

@@ -23,6 +23,7 @@ env:
   - pick up the cube with the right gripper and hand it to the left one
   heldout_instructions:
   - hand the red cube over to the left arm
+  heldout_families: {}
   fps: 50
   physics_substeps: 10
   episode_seconds: 8.0

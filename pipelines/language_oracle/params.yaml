@@ -25,6 +25,21 @@ env:
   heldout_instructions:
   - pick up the {object} cube and set it on the {target} pad
   - the {target} pad needs the {object} block
+  heldout_families:
+    synonyms:
+    - put the {object} square on the {target} mat
+    - set the {object} cuboid down on the {target} tray
+    reordered:
+    - onto the {target} pad, the {object} cube
+    - the {target} pad is where the {object} cube goes
+    distractor:
+    - leave the {other_object} cube where it is and put the {object} cube on the {target}
+      pad
+    - do not touch the {other_object} cube; put the {object} cube on the {target}
+      pad
+    spatial:
+    - put the {object} cube on the pad on the {target}
+    - the {object} cube belongs on the pad to the {target}
   fps: 30
   physics_substeps: 10
   episode_seconds: 8.0

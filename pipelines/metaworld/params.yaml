@@ -25,6 +25,7 @@ env:
   heldout_instructions:
   - now {goal}
   - '{goal}, please'
+  heldout_families: {}
   fps: 80
   physics_substeps: 5
   episode_seconds: 2.5

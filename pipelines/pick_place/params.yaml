@@ -24,6 +24,7 @@ env:
   - drop the cube in the bin
   heldout_instructions:
   - move the block into the bin
+  heldout_families: {}
   fps: 30
   physics_substeps: 10
   episode_seconds: 7.0

@@ -18,6 +18,10 @@ class TaskConfig(Schema):
                                     "'pass the post on the {expert_side}'): annotate phrases each episode "
                                     "with one, eval instructs with them")
     heldout_instructions: list[str] = param("phrasings never put in a dataset: eval alone uses them")
+    heldout_families: dict[str, list[str]] = param(
+        "more held-out phrasings, by family (e.g. synonyms: [...], distractor: [...]), each reported on its own; "
+        "eval's held-out episodes take heldout_instructions and the families in turn. {other_<field>}: a value "
+        "of that instruction choice other than the episode's (e.g. {other_object}: a cube not to touch)")
     fps: int = param("control rate (frames/s); one action per frame", min=1)
     physics_substeps: int = param("physics steps per control step (timestep = 1 / (fps * substeps))", min=1)
     episode_seconds: float = param("time limit of an episode (s)", min=1e-3)
@@ -35,6 +39,14 @@ class TaskConfig(Schema):
                     template_fields(t)
                 except ValueError as exc:
                     raise Invalid(key, str(exc)) from None
+        for family, templates in self.heldout_families.items():
+            if not templates:
+                raise Invalid(f"heldout_families.{family}", "list at least one phrasing, or drop the family")
+            for t in templates:
+                try:
+                    template_fields(t)
+                except ValueError as exc:
+                    raise Invalid(f"heldout_families.{family}", str(exc)) from None
         super().__post_init__()
 
     def build(self, fast_visual: bool = True) -> Any:

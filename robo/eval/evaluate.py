@@ -20,6 +20,8 @@ from robo.eval.config import EvalConfig
 from robo.eval.metrics import summarize
 from robo.robot.config import RobotConfig
 
+PARAPHRASE = "paraphrase"  # the family of env.heldout_instructions beside env.heldout_families
+
 
 def recording_seeds(dataset: Path) -> set[int]:
     """Seeds of the recorded episodes (from the per-episode metadata), if the dataset is there."""
@@ -131,10 +133,17 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     videos = out / "rollouts"
     videos.mkdir()  # even with eval.videos=0: it is a declared DVC output
     todo: list[dict[str, Any]] = []
+    # held-out episodes take the held-out phrasings and each family in turn (with families: "paraphrase"
+    # names heldout_instructions); without families every one takes heldout_instructions, unnamed
+    families = [PARAPHRASE, *env.heldout_families] if env.heldout_families else [None]
+    held = 0
     for i, seed in enumerate(seeds):
         video = str(videos / f"episode_{i:03d}_seed{seed}.mp4") if i < ecfg.videos else None
         phrasing = ecfg.instructions if ecfg.instructions != "both" else ("seen", "heldout")[i % 2]
-        todo.append({"seed": seed, "video": video, "phrasing": phrasing})
+        job = {"seed": seed, "video": video, "phrasing": phrasing}
+        if phrasing == "heldout":
+            job["family"], held = families[held % len(families)], held + 1
+        todo.append(job)
     for kind in ablations:
         todo += [{"seed": seed, "phrasing": "seen", "ablation": kind} for seed in seeds[: ecfg.ablation_episodes]]
     workers = min(int(ecfg.workers), len(todo))
@@ -144,7 +153,8 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
             "camera_codec": codec,
             "n_action_steps": ecfg.n_action_steps, "temporal_ensemble": ecfg.temporal_ensemble,
             "num_inference_steps": ecfg.num_inference_steps, "rtc": ecfg.rtc, "guidance_scale": ecfg.guidance_scale,
-            "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions)}, **robot}
+            "phrasings": {"seen": list(env.instructions), "heldout": list(env.heldout_instructions),
+                          **{f"heldout.{k}": list(v) for k, v in env.heldout_families.items()}}, **robot}
     results: list[dict[str, Any]] = []
     from robo.eval.rollout import worker
 

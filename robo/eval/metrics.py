@@ -69,6 +69,13 @@ def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
         if mine and len(mine) < n:
             out[f"success_rate_{phrasing}"] = _rate(mine, "success")
             out.update(_instruction_figures(mine, f"_{phrasing}"))
+    held: dict[str, list[dict[str, Any]]] = {}
+    for e in episodes:
+        if e.get("family"):
+            held.setdefault(e["family"], []).append(e)
+    if held:  # each held-out phrasing family (env.heldout_families) on its own, in the order eval ran them
+        out["heldout_families"] = {name: {"episodes": len(mine), "success_rate": _rate(mine, "success"),
+                                          **_instruction_figures(mine)} for name, mine in held.items()}
     families: dict[str, list[dict[str, Any]]] = {}
     for e in episodes:
         if e.get("instructed"):

@@ -56,6 +56,27 @@ def _inputs(r: dict[str, Any]) -> str | None:
     return ", ".join(words + ([seen["task"]] if seen.get("task") else []))
 
 
+def _family_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """Success per held-out phrasing family beside the training phrasings' (wrong object in brackets)."""
+    names = list(dict.fromkeys(name for r in rows for name in r.get("heldout_families", {})))
+    if not names:
+        return []
+
+    def cell(m: dict[str, Any] | None) -> str:
+        if not m:
+            return " – |"
+        wrong = m.get("wrong_object_rate")
+        return f" {_pct(m['success_rate'])}" + (f" ({_pct(wrong)})" if wrong is not None else "") + " |"
+
+    out = ["", "Success per held-out phrasing family, beside the training phrasings (wrong object in brackets):", "",
+           "| policy | seen |" + "".join(f" {n} |" for n in names), "|---|---:|" + "---:|" * len(names)]
+    for r in rows:
+        seen = {"success_rate": r.get("success_rate_seen"), "wrong_object_rate": r.get("wrong_object_rate_seen")}
+        out.append(f"| {r['policy']} |" + cell(seen if seen["success_rate"] is not None else None)
+                   + "".join(cell(r.get("heldout_families", {}).get(n)) for n in names))
+    return out
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     extra = [(h, f) for h, f in EXTRA if any(f(r) is not None for r in rows)]
     if any(_modes(r) for r in rows):
@@ -78,6 +99,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         lines += ["", f"{ORACLE}: observation.environment_state, each object's pose read from the simulator "
                   "(policy.environment_state=true); a real robot has no such sensor, so these rows are not what "
                   "the policy does from its cameras."]
+    lines += _family_lines(rows)
     families = sorted({name for r in rows for name in r.get("per_instruction", {})})
     if families:  # success per instruction family (the instructed choices)
         lines += ["", "Success per instruction family (following rate in brackets):", "",

@@ -39,13 +39,19 @@ def timed_chunks(policy: Any) -> list[float]:
 def instruct(env: Any, obs: dict, info: dict, seed: int, phrasings: list[str]) -> tuple[str, dict[str, Any]]:
     """The instruction of the episode on `seed`: the expert's choices for it (as the recorder's
     expert would make them, e.g. a side) phrased by one of `phrasings`; and those choices."""
-    from robo.dataset.instructions import missing_fields, pick, render
+    from robo.dataset.instructions import missing_fields, pick, render, template_fields
     from robo.errors import RoboError
 
     expert = env.expert()
     expert.reset(obs, info, np.random.default_rng(seed))
     fields = {**info.get("episode_metadata", {}), **getattr(expert, "metadata", {})}
     template = pick(phrasings, seed)
+    if any(f.startswith("other_") for f in template_fields(template)):  # e.g. a cube named not to be moved
+        rng = np.random.default_rng([seed, 11])
+        for name, values in env.instruction_choices().items():
+            others = [v for v in values if v != fields.get(name)]
+            if name in fields and others:
+                fields[f"other_{name}"] = others[int(rng.integers(len(others)))]
     missing = missing_fields(template, fields)
     if missing:
         raise RoboError(f"env.instructions {template!r}: no field {missing[0]!r} in the episode's metadata "
@@ -206,11 +212,13 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
     out = []
     for job in args["jobs"]:
         video = job.get("video")
+        family = job.get("family")
+        phrasings = args["phrasings"].get(f"heldout.{family}", args["phrasings"][job["phrasing"]])
         record = run_episode(robot, policy, job["seed"], args["task"], latencies,
-                             video=Path(video) if video else None,
-                             phrasings=args["phrasings"][job["phrasing"]], ablation=job.get("ablation"),
-                             camera_codec=args.get("camera_codec"))
-        out.append({**record, "phrasing": job["phrasing"], "ablation": job.get("ablation"),
+                             video=Path(video) if video else None, phrasings=phrasings,
+                             ablation=job.get("ablation"), camera_codec=args.get("camera_codec"))
+        out.append({**record, "phrasing": job["phrasing"], **({"family": family} if family else {}),
+                    "ablation": job.get("ablation"),
                     "execution": policy.execution(), "inputs": policy.inputs()})
     robot.disconnect()
     env.close()

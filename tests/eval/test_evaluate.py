@@ -168,6 +168,33 @@ def test_each_episode_is_instructed_and_judged_on_the_side_it_took(trained):
     metrics = json.loads((tmp / "instr" / "metrics.json").read_text())
     assert metrics["instruction_following_rate"] == sum(e["followed"] for e in episodes) / 4
     assert {"success_rate_seen", "success_rate_heldout", "instruction_following_rate_heldout"} <= set(metrics)
+    assert not any("family" in e for e in episodes) and "heldout_families" not in metrics  # a task without
+
+
+def test_held_out_episodes_take_each_phrasing_family_in_turn_and_each_is_reported(trained):
+    """With env.heldout_families the held-out episodes rotate: heldout_instructions ("paraphrase"),
+    then each family; metrics and the report give each family its own success rate."""
+    from robo.eval.report import markdown
+
+    tmp, _ = trained
+    cfg = config(tmp, "env=obstacle", "record.episodes=3",
+                 "+env.heldout_families.terse=['{expert_side}']",
+                 "+env.heldout_families.twisted=['the {expert_side} way round the pole']")
+    evaluate(tmp, cfg, tmp / "families", episodes=8, videos=0)
+    episodes = [json.loads(x) for x in (tmp / "families" / "episodes.jsonl").read_text().splitlines()]
+    held = [e for e in episodes if e["phrasing"] == "heldout"]
+    assert [e["family"] for e in held] == ["paraphrase", "terse", "twisted", "paraphrase"]
+    side = {e["seed"]: e["instructed"]["expert_side"] for e in held}
+    assert held[1]["instruction"] == side[held[1]["seed"]]
+    assert held[2]["instruction"] == f"the {side[held[2]['seed']]} way round the pole"
+    assert all("family" not in e for e in episodes if e["phrasing"] == "seen")
+    metrics = json.loads((tmp / "families" / "metrics.json").read_text())
+    families = metrics["heldout_families"]
+    assert list(families) == ["paraphrase", "terse", "twisted"]
+    assert [families[f]["episodes"] for f in families] == [2, 1, 1]
+    assert families["terse"]["success_rate"] == float(held[1]["success"])
+    table = markdown([{**metrics, "policy": "bc"}])
+    assert "| policy | seen | paraphrase | terse | twisted |" in table
 
 
 def test_ablations_blank_the_instruction_or_swap_it_for_the_other_side(trained):

@@ -139,3 +139,24 @@ def test_the_report_states_each_policys_inputs_and_marks_the_oracle(tmp_path: Pa
     table = (tmp_path / "rep" / "report.md").read_text()
     assert "| oracle | 50% | 10%–90% | – | 9 | 3.0 ms | state, object poses (simulator oracle) |" in table
     assert "a real robot has no such sensor" in table
+
+
+def test_each_held_out_family_gets_its_success_and_wrong_object_rate_beside_seen() -> None:
+    from robo.eval.report import markdown
+
+    def ep(phrasing, family, success, wrong):
+        return {"success": success, "return": 0.0, "length": 9, "chunk_latency_ms": [1.0], "phrasing": phrasing,
+                "instructed": {"object": "red"}, "followed": success, "wrong_object": wrong,
+                **({"family": family} if family else {})}
+
+    eps = [ep("seen", None, True, False), ep("seen", None, True, False),
+           ep("heldout", "paraphrase", True, False), ep("heldout", "distractor", False, True),
+           ep("heldout", "distractor", True, False), ep("heldout", "synonyms", False, False)]
+    m = summarize(eps)
+    assert m["heldout_families"] == {
+        "paraphrase": {"episodes": 1, "success_rate": 1.0, "instruction_following_rate": 1.0, "wrong_object_rate": 0.0},
+        "distractor": {"episodes": 2, "success_rate": 0.5, "instruction_following_rate": 0.5, "wrong_object_rate": 0.5},
+        "synonyms": {"episodes": 1, "success_rate": 0.0, "instruction_following_rate": 0.0, "wrong_object_rate": 0.0}}
+    table = markdown([{**m, "policy": "vla"}])
+    assert "| policy | seen | paraphrase | distractor | synonyms |" in table
+    assert "| vla | 100% (0%) | 100% (0%) | 50% (50%) | 0% (0%) |" in table

@@ -62,3 +62,27 @@ def test_reached_instructed_tells_going_for_the_named_cube_from_going_for_anothe
     assert m["reached_instructed_rate"] == 2 / 3 and m["success_rate"] == 1 / 3
     table = markdown([{**m, "policy": "scripted"}])
     assert "reaches the named object |" in table.splitlines()[0] and " 67% |" in table.splitlines()[2]
+
+
+def test_a_distractor_phrasing_names_another_cube_and_the_families_use_new_words(tmp_path):
+    """{other_object} is a cube other than the named one, the same on the same seed; the synonym
+    family uses none of the training phrasings' nouns for the cube and the pad."""
+    from robo.eval.rollout import instruct
+
+    cfg = config(tmp_path, "env=pick_place_multi", "env.cameras=[]", "robot=direct")
+    env = make_env(cfg.env)
+    distractor = list(cfg.env.heldout_families["distractor"])
+    others = set()
+    for seed in range(100000, 100012):
+        obs, info = env.reset(seed=seed)
+        text, fields = instruct(env, obs, info, seed, distractor)
+        assert fields["other_object"] != fields["object"] and fields["other_object"] in env.objects
+        assert f"the {fields['other_object']} cube" in text and f"the {fields['object']} cube" in text
+        assert instruct(env, obs, info, seed, distractor) == (text, fields)
+        others.add(fields["other_object"])
+    assert others == set(env.objects)
+    trained = {w for t in cfg.env.instructions for w in t.split()}
+    assert {"cube", "block", "pad", "target"} <= trained
+    for t in cfg.env.heldout_families["synonyms"]:
+        assert not {"cube", "block", "pad", "target"} & set(t.split()), t
+    env.close()
