@@ -20,6 +20,8 @@ train:
 eval:
   episodes: 50
   ablation_episodes: 50   # x blank, swap: the swap target (>= 90% followed) measured on 50
+pipeline:
+  policies: [vla, flow_task_id, flow]   # flow told nothing: the control of the runs in docs/notes/language.md
 policies:
   vla:
     cameras: []
@@ -33,6 +35,10 @@ policies:
   flow_task_id:
     cameras: []
     environment_state: true
+    lr: 1.0e-3                # flow's own, as those runs
   flow:
+    horizon: 32
+    n_action_steps: 31
+    vision: {channels: [16, 32, 64]}
     cameras: []
     environment_state: true

@@ -44,6 +44,7 @@ num_inference_steps: 10
 time_beta_alpha: 1.5    # SmolVLA / pi0: more weight on the noisy end
 time_beta_beta: 1.0
 time_max: 0.999
+blind: false           # true: the no-language control, every instruction read as "" (training and inference)
 instruction_dropout: 0.0  # training: share of samples told no instruction (needed by guidance_scale > 1)
 guidance_scale: 1.0     # inference: classifier-free guidance, v_none + s (v_told - v_none); 1: off
 backbone:               # a local Hugging Face VLM as the prefix instead of MiniLM + the prefix transformer

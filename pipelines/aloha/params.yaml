@@ -467,6 +467,7 @@ policies:
     time_beta_alpha: 1.5
     time_beta_beta: 1.0
     time_max: 0.999
+    blind: false
     instruction_dropout: 0.0
     guidance_scale: 1.0
     backbone:

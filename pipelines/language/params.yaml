@@ -142,8 +142,8 @@ tracking:
 pipeline:
   policies:
   - vla
+  - vla_blind
   - flow_task_id
-  - flow
   deployed:
   - vla
 calibrate:
@@ -417,8 +417,8 @@ policies:
   flow:
     name: flow
     n_obs_steps: 2
-    horizon: 32
-    n_action_steps: 31
+    horizon: 16
+    n_action_steps: 8
     cameras: null
     normalization:
       STATE: min_max
@@ -429,9 +429,9 @@ policies:
     state_noise: 0.0
     vision:
       channels:
-      - 16
       - 32
       - 64
+      - 128
       blocks: 1
       norm: group
       maxpool: true
@@ -517,6 +517,68 @@ policies:
     time_beta_alpha: 1.5
     time_beta_beta: 1.0
     time_max: 0.999
+    blind: false
+    instruction_dropout: 0.0
+    guidance_scale: 1.0
+    backbone:
+      path: null
+      layers: null
+      freeze: true
+      dtype: float32
+  vla_blind:
+    name: vla
+    n_obs_steps: 1
+    horizon: 32
+    n_action_steps: 31
+    cameras: null
+    normalization:
+      STATE: min_max
+      VISUAL: mean_std
+      ACTION: min_max
+    state: true
+    environment_state: false
+    state_noise: 0.0
+    vision:
+      channels:
+      - 16
+      - 32
+      - 64
+      blocks: 1
+      norm: group
+      maxpool: true
+      keypoints: 32
+      feature_dim: 64
+      resize: null
+      crop: null
+      pretrained: null
+    lr: 0.0005
+    weight_decay: 0.0001
+    steps_factor: 1.0
+    mask_padding: false
+    task_words: []
+    film: false
+    use_ema: false
+    ema_power: 0.75
+    ema_max_decay: 0.9999
+    encoder: all-MiniLM-L6-v2
+    max_tokens: 24
+    dim_model: 128
+    n_heads: 4
+    dim_feedforward: 256
+    n_prefix_layers: 2
+    n_expert_layers: 3
+    image_grid: 4
+    keypoint_tokens: false
+    entity_tokens: false
+    entity_grounding: false
+    grounding_contrast: false
+    instruction_tokens: true
+    dropout: 0.0
+    num_inference_steps: 10
+    time_beta_alpha: 1.5
+    time_beta_beta: 1.0
+    time_max: 0.999
+    blind: true
     instruction_dropout: 0.0
     guidance_scale: 1.0
     backbone:
@@ -550,7 +612,7 @@ policies:
       resize: null
       crop: null
       pretrained: null
-    lr: 0.001
+    lr: 0.0005
     weight_decay: 1.0e-06
     steps_factor: 1.0
     mask_padding: false

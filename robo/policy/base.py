@@ -303,8 +303,8 @@ class Policy(nn.Module):
     def inputs(self) -> dict:
         """What the policy reads (eval records it, the report states it): its observation features, and
         the task as the instruction's text (a language model), as task words, or not at all."""
-        task = ("instruction" if type(self.config).reads_instruction else
-                "task words" if self.task_words else None)
+        told = type(self.config).reads_instruction and not getattr(self.config, "blind", False)
+        task = "instruction" if told else "task words" if self.task_words else None
         return {"observations": list(self.input_keys), "task": task}
 
     def execution_changed(self) -> None:

@@ -38,7 +38,7 @@ CONFIG, MODEL, STATS = "config.json", "model.safetensors", "stats.safetensors"
 ADDED_POLICY_KEYS = {"state": True, "state_noise": 0.0, "film": False, "steps_factor": 1.0}
 ADDED_KEYS_OF = {"vla": {"keypoint_tokens": False, "instruction_dropout": 0.0, "guidance_scale": 1.0,
                          "entity_tokens": False, "entity_grounding": False,
-                         "instruction_tokens": True, "grounding_contrast": False}}
+                         "instruction_tokens": True, "grounding_contrast": False, "blind": False}}
 STATE, STATE_META = "training_state.safetensors", "training_state.json"
 
 

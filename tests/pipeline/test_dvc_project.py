@@ -60,11 +60,16 @@ def test_task_pipeline_params_are_fresh(tmp_path: Path, name: str) -> None:
 
 def test_language_pipeline_compares_vla_with_its_controls_from_the_cameras() -> None:
     params = yaml.safe_load((ROOT / "pipelines" / "language" / "params.yaml").read_text())
-    assert params["pipeline"]["policies"] == ["vla", "flow_task_id", "flow"]
+    assert params["pipeline"]["policies"] == ["vla", "vla_blind", "flow_task_id"]
     words = params["policies"]["flow_task_id"]["task_words"]
     assert words == [*params["env"]["objects"], *params["env"]["targets"]]
-    assert params["policies"]["flow"]["task_words"] == [] and params["policies"]["flow_task_id"]["name"] == "flow"
+    assert params["policies"]["flow_task_id"]["name"] == "flow"
     assert set(params["eval"]["ablations"]) == {"blank", "swap"}
+    # the controls on equal terms: vla told nothing is vla but for that; the task-id flow at vla's lr and steps
+    vla, blind, task_id = (params["policies"][p] for p in ("vla", "vla_blind", "flow_task_id"))
+    assert blind["blind"] and not vla["blind"] and {**blind, "blind": False} == vla
+    assert task_id["lr"] == vla["lr"] and task_id["steps_factor"] == vla["steps_factor"] == 1.0
+    assert task_id["horizon"] == vla["horizon"] and task_id["vision"] == vla["vision"]
     # what a robot has: its cameras and joints; the simulator's object poses are neither recorded nor read
     assert params["env"]["environment_state"] is False
     policies = params["pipeline"]["policies"]
@@ -89,7 +94,7 @@ def test_the_oracle_language_preset_is_the_language_one_reading_the_simulators_p
     assert poses["eval"]["ablation_episodes"] == poses["eval"]["episodes"] == 50
     assert poses["paths"]["root"] == "pipelines/language_oracle/data"
     # the same task, chunks and training budget as the camera preset
-    assert cams["pipeline"]["policies"] == poses["pipeline"]["policies"]
+    assert poses["pipeline"]["policies"] == ["vla", "flow_task_id", "flow"]  # the controls of its runs
     assert cams["env"]["instructions"] == poses["env"]["instructions"]
     assert cams["train"]["steps"] == poses["train"]["steps"]
     assert cams["policies"]["vla"]["horizon"] == poses["policies"]["vla"]["horizon"] == 32

@@ -93,6 +93,22 @@ def test_vla_follows_an_instruction_the_no_task_control_cannot_read():
     assert _train("flow", task_words=["left", "right"]) >= 0.95  # the task-id control reads its words
 
 
+def test_blind_vla_is_the_same_policy_told_nothing():
+    """The no-language control: vla's architecture and budget with every instruction read as "";
+    it cannot follow (a side at chance), its chunk is the same whatever it is told, and it says so."""
+    blind = train_left_right("vla", 250, blind=True)
+    assert follows_left_right(blind) <= 0.7
+    obs = {"observation.state": torch.zeros(4, 1)}
+    told = [blind.predict_action_chunk({**obs, "task": [t] * 4}, torch.Generator().manual_seed(2))
+            for t in ("go left", "go right")]
+    assert torch.equal(told[0], told[1])
+    assert torch.equal(told[0], blind.predict_action_chunk(obs, torch.Generator().manual_seed(2)))  # no task needed
+    assert blind.inputs() == {"observations": ["observation.state"], "task": None}
+    assert _train("vla") >= 0.95 and train_left_right("vla", 1).inputs()["task"] == "instruction"
+    with pytest.raises(RoboError, match="policy.blind=True: reads no instruction: guidance_scale must be 1"):
+        tiny_policy("vla", blind=True, guidance_scale=2.0)
+
+
 def test_task_words_are_a_multi_hot_of_whole_words():
     policy = make_policy(tiny_policy("bc", cameras=[], task_words=["red", "Left"]), STATE, STATS)
     got = policy.task_words_of({"task": ["put the red cube on the left pad", "the reddish one", "LEFT"]}, 3)

@@ -65,6 +65,8 @@ class VLAConfig(PolicyConfig):
     time_max: float = param("the largest training time", min=0.0)
     backbone: BackboneConfig = param("a local Hugging Face model as the prefix backbone instead of encoder, "
                                      "n_prefix_layers and image_grid")
+    blind: bool = param("the no-language control: every instruction read as \"\" in training and at inference, "
+                        "so the same architecture and budget say what the instruction adds")
     instruction_dropout: float = param("training: the share of samples told no instruction (\"\"), so the "
                                        "policy also learns the unconditioned chunk guidance_scale needs", min=0.0)
     guidance_scale: float = param("classifier-free guidance at inference: the velocity v_none + s (v_told - v_none); "
@@ -90,6 +92,8 @@ class VLAConfig(PolicyConfig):
         if not self.instruction_tokens and self.backbone.path is not None:
             raise Invalid("instruction_tokens", "the backbone reads the instruction itself: set it true with "
                           "backbone.path")
+        if self.blind and (self.guidance_scale != 1 or self.instruction_dropout > 0):
+            raise Invalid("blind", "reads no instruction: guidance_scale must be 1 and instruction_dropout 0")
         if self.instruction_dropout >= 1:
             raise Invalid("instruction_dropout", "must be below 1 (some samples keep their instruction)")
         if self.dim_model % self.n_heads:

@@ -109,6 +109,8 @@ class VLAPolicy(Policy):
 
     # ---- the prefix ----------------------------------------------------------------------------
     def _tasks(self, batch, b: int) -> list[str]:
+        if self.config.blind:  # the no-language control: told nothing, whatever the batch says
+            return [""] * b
         tasks = batch.get("task") if hasattr(batch, "get") else None
         if tasks is None:
             raise RoboError("vla reads the instruction (the dataset's tasks): this batch has no 'task'; "
