@@ -11,9 +11,9 @@ paths:
 record:
   episodes: 50                          # the ACT paper's count of scripted demonstrations
 train:
-  steps: 3000
+  steps: 8000                           # act: 44% at 3,000 steps (chunk 32), 74% at 8,000 (docs/notes/speed.md)
   batch_size: 32
-  threads: 1                            # measured beside another pipeline: two trainings on 2 cores
+  threads: 2
 eval:
   episodes: 50
   camera_codec: true                    # frames as training decoded them (pick_place: +9 to +11.5 points)
@@ -24,5 +24,8 @@ policies:
   act:
     n_vae_encoder_layers: 2   # as measured (the obstacle preset has 1)
     vision: {channels: [16, 32, 64]}
+    horizon: 100              # the ACT paper's chunk (2 s at 50 fps): the weakest seed 62% -> 86% at 8,000 steps
+    n_action_steps: 50        # half of it executed before the next chunk
   diffusion:
     vision: {channels: [16, 32, 64]}
+    steps_factor: 0.375       # 3,000 steps, as before: its step costs 2.4x act's; reported beside act

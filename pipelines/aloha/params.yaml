@@ -142,7 +142,7 @@ stats:
   bins: 4096
   compact: true
 train:
-  steps: 3000
+  steps: 8000
   batch_size: 32
   lr: null
   weight_decay: null
@@ -167,7 +167,7 @@ train:
     workers: null
     segment_frames: 32
     shuffle_segments: 32
-  threads: 1
+  threads: 2
   resume: false
   stop_after: null
   save_every: 500
@@ -271,8 +271,8 @@ policies:
   act:
     name: act
     n_obs_steps: 1
-    horizon: 32
-    n_action_steps: 16
+    horizon: 100
+    n_action_steps: 50
     cameras: null
     normalization:
       STATE: mean_std
@@ -342,7 +342,7 @@ policies:
       pretrained: null
     lr: 0.001
     weight_decay: 1.0e-06
-    steps_factor: 1.0
+    steps_factor: 0.375
     mask_padding: false
     task_words: []
     film: false
