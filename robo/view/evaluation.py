@@ -69,6 +69,12 @@ def breakdowns(m: dict[str, Any]) -> str:
                 for name, f in families.items()]
         header = ["family", *(c.replace("_", " ") for c in cols)]  # spaces: long headings wrap
         out.append("<h2>Per instruction family</h2>" + table(header, rows, numeric=tuple(range(1, len(cols) + 1))))
+    held = m.get("heldout_families") or {}
+    if held:
+        cols = sorted({k for f in held.values() for k in f})
+        rows = [(name, *[pct(f.get(c)) if _is_rate(c) else fmt(f.get(c)) for c in cols]) for name, f in held.items()]
+        out.append("<h2>Per held-out phrasing family</h2>" + table(
+            ["family", *(c.replace("_", " ") for c in cols)], rows, numeric=tuple(range(1, len(cols) + 1))))
     for key in sorted(k for k in m if k.startswith("ablation_") and isinstance(m[k], dict)):
         out.append(f"<h2>{esc(key)}</h2>" + table(["figure", "value"], [(k, pct(v) if _is_rate(k) else fmt(v))
                                                                        for k, v in m[key].items()], numeric=(1,)))

@@ -327,3 +327,14 @@ def test_a_folder_that_is_neither_fails_in_one_line(proj: Path, folder: str, exp
     r = robo("view", folder, cwd=proj)
     assert r.returncode == 1 and expect in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_the_evaluation_page_gives_each_held_out_phrasing_family_its_row():
+    from robo.view.evaluation import breakdowns
+
+    html = breakdowns({"heldout_families": {
+        "synonyms": {"episodes": 5, "success_rate": 0.4, "wrong_object_rate": 0.2},
+        "distractor": {"episodes": 5, "success_rate": 0.8, "wrong_object_rate": 0.0}}})
+    assert "Per held-out phrasing family" in html
+    assert html.index("synonyms") < html.index("distractor") and "40%" in html and "wrong object rate" in html
+    assert "Per held-out phrasing family" not in breakdowns({"success_rate": 1.0})
