@@ -61,6 +61,7 @@ nav:
       - import: stages/import.md
       - validate: stages/validate.md
       - annotate: stages/annotate.md
+      - edit: stages/edit.md
       - stats: stages/stats.md
       - train: stages/train.md
       - eval: stages/eval.md

@@ -5,6 +5,7 @@ paths:
   raw_dataset: data/raw
   validation: reports/validate.json
   annotated_dataset: data/annotated
+  edited_dataset: data/edited
   dataset: data/dataset
   checkpoints: data/checkpoints
   checkpoint: data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: reports/train/diffusion
   evaluations: reports/eval
   evaluation: reports/eval/diffusion
+  rollouts: data/rollouts/diffusion
   report: reports/report
   deployments: reports/deploy
   deployment: reports/deploy/diffusion
@@ -167,6 +169,16 @@ annotate:
   - go around the obstacle on its {expert_side} side
   - keep to the {expert_side} of the post
   - take the {expert_side} way around the post
+edit:
+  inputs:
+  - data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -222,6 +234,7 @@ eval:
   - swap
   ablation_episodes: 10
   camera_codec: false
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

@@ -22,13 +22,13 @@ WINDOWS = {"observation.state": [-1 / FPS, 0.0], "action": [k / FPS for k in ran
            CAMS[0]: [-1 / FPS, 0.0]}
 
 
-def compare(robo_ds, lr_ds, label: str) -> None:
+def compare(robo_ds, lr_ds, label: str, cams: tuple[str, ...] = CAMS) -> None:
     """Every sample's tensors equal (images exactly: both decode the same file with PyAV)."""
     assert len(robo_ds) == len(lr_ds), (len(robo_ds), len(lr_ds))
     worst = 0.0
     for i in range(len(robo_ds)):
         a, b = robo_ds[i], lr_ds[i]
-        for key in ("observation.state", "action", *CAMS, "observation.state_is_pad", "action_is_pad",
+        for key in ("observation.state", "action", *cams, "observation.state_is_pad", "action_is_pad",
                     f"{CAMS[0]}_is_pad"):
             x, y = torch.as_tensor(a[key]), torch.as_tensor(b[key])
             assert x.shape == y.shape, (key, x.shape, y.shape)
@@ -71,6 +71,32 @@ def main() -> None:
           f"warnings={[w['message'] for w in report['warnings']][:3]}")
     lr2 = LeRobot("local/lerobot", root=tmp / "lerobot", delta_timestamps=WINDOWS, video_backend="pyav")
     compare(WindowedDataset(tmp / "lerobot", WINDOWS, cache_dir=tmp / "cache"), lr2, "lerobot -> robo")
+    # 3. robo edit's outputs load in LeRobot: episodes deleted from each, the two robo-written
+    # datasets merged, a LeRobot-written dataset cut, a camera renamed.
+    import robo.edit
+    from robo.edit import edit
+    from robo.edit.config import EditConfig
+
+    robo.edit._fingerprint = lambda root: None  # LeRobot's venv has no DVC to hash the inputs with
+
+    def edited(name: str, inputs: list[Path], **ops) -> Path:
+        base = dict(keep=None, delete=None, split=None, seed=0, remove_features=[], rename_features={},
+                    overwrite=False)
+        figures = edit(EditConfig(inputs=[str(p) for p in inputs], **{**base, **ops}), output=tmp / name)
+        print(f"robo edit {name}: {figures}")
+        return tmp / name
+
+    for name, inputs, ops in (("cut", [root], {"delete": {"episodes": [1]}}),
+                              ("merged", [root, root], {"delete": {"episodes": [0]}}),
+                              ("lerobot-cut", [tmp / "lerobot"], {"delete": {"episodes": [0]}}),
+                              ("renamed", [root], {"rename_features": {CAMS[1]: "observation.images.side"}})):
+        path = edited(name, inputs, **ops)
+        windows = {k if k != CAMS[1] else "observation.images.side": v for k, v in WINDOWS.items()}
+        assert validate_dataset(path)["ok"], validate_dataset(path)["errors"][:3]
+        lr3 = LeRobot(f"local/{name}", root=path, delta_timestamps=windows, video_backend="pyav")
+        cams = (CAMS[0], "observation.images.side") if name == "renamed" else CAMS
+        compare(WindowedDataset(path, windows, cache_dir=tmp / f"cache-{name}"), lr3, f"robo edit {name} -> lerobot",
+                cams=cams)
     print(f"ok ({tmp})")
 
 

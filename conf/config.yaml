@@ -15,6 +15,7 @@ defaults:
   - import: default
   - validate: default
   - annotate: default
+  - edit: default
   - stats: default
   - train: default
   - eval: default

@@ -8,6 +8,7 @@ quotes:
   - {file: README.md, quote: "diffusion in 100%", source: reports/report/metrics.json, key: diffusion.success_rate}
   - {file: README.md, quote: "flow in 96%", source: reports/report/metrics.json, key: flow.success_rate}
   - {file: README.md, quote: "passes the post on the instructed side in 100%", source: reports/report/metrics.json, key: vla.instruction_following_rate}
+  - {file: docs/stages/edit.md, quote: "1.83 s, 2.4% of the 75.7 s", source: reports/edit/cpu.json, key: delete_share_of_record}
 # figures of others, cited as such
 cited:
   - {file: docs/notes/outside.md, quote: "the ACT paper reports 86%", where: "Zhao et al. 2023, Learning Fine-Grained Bimanual Manipulation with Low-Cost Hardware, table of simulated tasks"}

@@ -4,7 +4,8 @@ Rolls a checkpoint out in the task's simulator, driving the robot through the sa
 record (the calibrated sim servo bus), on seeds disjoint from the recording seeds, in parallel
 worker processes: success rate with a 95% Wilson interval, collision rate, return,
 episode length and policy latency per chunk; MP4 rollouts and, for `obstacle`, a top-view PNG of
-the expert demonstrations and the policy's paths. Writes paths.evaluation/metrics.json.
+the expert demonstrations and the policy's paths. Writes paths.evaluation/metrics.json; with
+eval.save_dataset=true also the rollouts as a LeRobot dataset at paths.rollouts.
 """
 
 from robo.eval.config import EvalConfig
@@ -14,7 +15,7 @@ stage = Stage(
     name="eval",
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
     params=["eval", "env", "robot"],
-    outputs=["evaluation"],
+    outputs=["evaluation", "rollouts"],
     inputs=["checkpoint", "dataset", "calibration"],
     config=EvalConfig,
 )
@@ -26,4 +27,5 @@ def run(cfg) -> dict:
     from robo.eval.evaluate import evaluate
 
     return evaluate(cfg.paths.checkpoint, typed(cfg.env), typed(cfg.robot), typed(cfg.eval),
-                    dataset=cfg.paths.dataset, calibration_dir=cfg.paths.calibration, out=cfg.paths.evaluation)
+                    dataset=cfg.paths.dataset, calibration_dir=cfg.paths.calibration, out=cfg.paths.evaluation,
+                    rollouts=cfg.paths.rollouts)

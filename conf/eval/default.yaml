@@ -11,5 +11,6 @@ instructions: both       # even episodes: the dataset's phrasings; odd: held-out
 ablations: [blank, swap] # also run with the instruction blanked / swapped for another task's
 ablation_episodes: 10
 camera_codec: false      # true: frames through the dataset's codec first (see README, Policies that see)
+save_dataset: false     # true: the rollouts as a LeRobot dataset at paths.rollouts (robo view, robo edit)
 overlay_demos: 40
 device: cpu

@@ -7,6 +7,7 @@ calibration: ${paths.root}/calibration
 raw_dataset: ${paths.root}/raw
 validation: ${paths.reports}/validate.json
 annotated_dataset: ${paths.root}/annotated
+edited_dataset: ${paths.root}/edited     # robo edit writes here (no stage of the default DAG reads it)
 dataset: ${paths.root}/dataset
 checkpoints: ${paths.root}/checkpoints
 checkpoint: ${paths.checkpoints}/${policy.name}
@@ -14,6 +15,7 @@ trainings: ${paths.reports}/train
 training: ${paths.trainings}/${policy.name}   # the training's metrics.json and loss.tsv (small, git-tracked)
 evaluations: ${paths.reports}/eval
 evaluation: ${paths.evaluations}/${policy.name}
+rollouts: ${paths.root}/rollouts/${policy.name}   # eval.save_dataset=true: the rollouts as a dataset
 report: ${paths.reports}/report
 deployments: ${paths.reports}/deploy
 deployment: ${paths.deployments}/${policy.name}

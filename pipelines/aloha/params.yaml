@@ -5,6 +5,7 @@ paths:
   raw_dataset: pipelines/aloha/data/raw
   validation: pipelines/aloha/reports/validate.json
   annotated_dataset: pipelines/aloha/data/annotated
+  edited_dataset: pipelines/aloha/data/edited
   dataset: pipelines/aloha/data/dataset
   checkpoints: pipelines/aloha/data/checkpoints
   checkpoint: pipelines/aloha/data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: pipelines/aloha/reports/train/diffusion
   evaluations: pipelines/aloha/reports/eval
   evaluation: pipelines/aloha/reports/eval/diffusion
+  rollouts: pipelines/aloha/data/rollouts/diffusion
   report: pipelines/aloha/reports/report
   deployments: pipelines/aloha/reports/deploy
   deployment: pipelines/aloha/reports/deploy/diffusion
@@ -137,6 +139,16 @@ annotate:
   templates:
   - transfer the cube from the right arm to the left arm
   - pick up the cube with the right gripper and hand it to the left one
+edit:
+  inputs:
+  - pipelines/aloha/data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -192,6 +204,7 @@ eval:
   - swap
   ablation_episodes: 10
   camera_codec: true
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

@@ -5,6 +5,7 @@ paths:
   raw_dataset: pipelines/language/data/raw
   validation: pipelines/language/reports/validate.json
   annotated_dataset: pipelines/language/data/annotated
+  edited_dataset: pipelines/language/data/edited
   dataset: pipelines/language/data/dataset
   checkpoints: pipelines/language/data/checkpoints
   checkpoint: pipelines/language/data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: pipelines/language/reports/train/diffusion
   evaluations: pipelines/language/reports/eval
   evaluation: pipelines/language/reports/eval/diffusion
+  rollouts: pipelines/language/data/rollouts/diffusion
   report: pipelines/language/reports/report
   deployments: pipelines/language/reports/deploy
   deployment: pipelines/language/reports/deploy/diffusion
@@ -187,6 +189,16 @@ annotate:
   - put the {object} cube on the {target} pad
   - place the {object} block onto the {target} target
   - move the {object} cube to the {target} pad
+edit:
+  inputs:
+  - pipelines/language/data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -242,6 +254,7 @@ eval:
   - swap
   ablation_episodes: 10
   camera_codec: true
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

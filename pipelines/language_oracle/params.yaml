@@ -5,6 +5,7 @@ paths:
   raw_dataset: pipelines/language_oracle/data/raw
   validation: pipelines/language_oracle/reports/validate.json
   annotated_dataset: pipelines/language_oracle/data/annotated
+  edited_dataset: pipelines/language_oracle/data/edited
   dataset: pipelines/language_oracle/data/dataset
   checkpoints: pipelines/language_oracle/data/checkpoints
   checkpoint: pipelines/language_oracle/data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: pipelines/language_oracle/reports/train/diffusion
   evaluations: pipelines/language_oracle/reports/eval
   evaluation: pipelines/language_oracle/reports/eval/diffusion
+  rollouts: pipelines/language_oracle/data/rollouts/diffusion
   report: pipelines/language_oracle/reports/report
   deployments: pipelines/language_oracle/reports/deploy
   deployment: pipelines/language_oracle/reports/deploy/diffusion
@@ -187,6 +189,16 @@ annotate:
   - put the {object} cube on the {target} pad
   - place the {object} block onto the {target} target
   - move the {object} cube to the {target} pad
+edit:
+  inputs:
+  - pipelines/language_oracle/data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -242,6 +254,7 @@ eval:
   - swap
   ablation_episodes: 50
   camera_codec: true
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

@@ -5,6 +5,7 @@ paths:
   raw_dataset: pipelines/metaworld/data/raw
   validation: pipelines/metaworld/reports/validate.json
   annotated_dataset: pipelines/metaworld/data/annotated
+  edited_dataset: pipelines/metaworld/data/edited
   dataset: pipelines/metaworld/data/dataset
   checkpoints: pipelines/metaworld/data/checkpoints
   checkpoint: pipelines/metaworld/data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: pipelines/metaworld/reports/train/diffusion
   evaluations: pipelines/metaworld/reports/eval
   evaluation: pipelines/metaworld/reports/eval/diffusion
+  rollouts: pipelines/metaworld/data/rollouts/diffusion
   report: pipelines/metaworld/reports/report
   deployments: pipelines/metaworld/reports/deploy
   deployment: pipelines/metaworld/reports/deploy/diffusion
@@ -152,6 +154,16 @@ annotate:
   - '{goal}'
   - please {goal}
   - 'your task: {goal}'
+edit:
+  inputs:
+  - pipelines/metaworld/data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -207,6 +219,7 @@ eval:
   - swap
   ablation_episodes: 10
   camera_codec: false
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

@@ -5,6 +5,7 @@ paths:
   raw_dataset: pipelines/pick_place/data/raw
   validation: pipelines/pick_place/reports/validate.json
   annotated_dataset: pipelines/pick_place/data/annotated
+  edited_dataset: pipelines/pick_place/data/edited
   dataset: pipelines/pick_place/data/dataset
   checkpoints: pipelines/pick_place/data/checkpoints
   checkpoint: pipelines/pick_place/data/checkpoints/diffusion
@@ -12,6 +13,7 @@ paths:
   training: pipelines/pick_place/reports/train/diffusion
   evaluations: pipelines/pick_place/reports/eval
   evaluation: pipelines/pick_place/reports/eval/diffusion
+  rollouts: pipelines/pick_place/data/rollouts/diffusion
   report: pipelines/pick_place/reports/report
   deployments: pipelines/pick_place/reports/deploy
   deployment: pipelines/pick_place/reports/deploy/diffusion
@@ -162,6 +164,16 @@ annotate:
   - put the cube in the bin
   - place the cube into the bin
   - drop the cube in the bin
+edit:
+  inputs:
+  - pipelines/pick_place/data/annotated
+  keep: null
+  delete: null
+  split: null
+  seed: 0
+  remove_features: []
+  rename_features: {}
+  overwrite: false
 stats:
   image_samples_per_episode: 20
   bins: 4096
@@ -217,6 +229,7 @@ eval:
   - swap
   ablation_episodes: 10
   camera_codec: true
+  save_dataset: false
   overlay_demos: 40
   device: cpu
 report:

@@ -34,6 +34,9 @@ class EvalConfig(Schema):
     camera_codec: bool = param("pass each camera frame through the training dataset's video codec (its codec, "
                                "CRF and GOP from meta/info.json) before the policy sees it, as training "
                                "decoded them; false: raw renders")
+    save_dataset: bool = param("also write every rollout (ablations included) as a LeRobot v3 dataset at "
+                               "paths.rollouts, each episode's success, failure mode and instruction in its "
+                               "metadata: inspect it in robo view, curate it with robo edit, merge it back")
     overlay_demos: int = param("expert demonstrations drawn in the obstacle overlay PNG", min=0)
     device: str = param("torch device of the policy")
 

@@ -20,6 +20,7 @@ from robo.eval.config import EvalConfig
 from robo.eval.metrics import summarize
 from robo.robot.config import RobotConfig
 
+PARTS = "rollout-parts"  # each worker's rollouts dataset, merged into paths.rollouts
 PARAPHRASE = "paraphrase"  # the family of env.heldout_instructions beside env.heldout_families
 
 
@@ -70,14 +71,17 @@ def recorded_codec(dataset: Path) -> dict[str, Any]:
 
 def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, options: EvalConfig, *,
              dataset: str | Path, calibration_dir: str | Path, out: str | Path,
-             seeds: list[int] | None = None) -> dict[str, Any]:
+             seeds: list[int] | None = None, rollouts: str | Path | None = None) -> dict[str, Any]:
     """`robo eval`: roll the policy of `checkpoint` out in task `env`, driving `robot` (calibrated
     under `calibration_dir`) as record does; metrics, episodes and rollouts go to `out`.
     `dataset` is the training data: its recording seeds must not recur. `seeds`, instead of
     eval.seed onward, names the episodes outright, unchecked (benchmarks/training_scenes.py
-    replays the training scenes on purpose)."""
+    replays the training scenes on purpose). With eval.save_dataset the rollouts also go to
+    `rollouts` as a LeRobot dataset."""
     ecfg = options
     ckpt, out, dataset = Path(checkpoint), Path(out), Path(dataset)
+    if ecfg.save_dataset and rollouts is None:
+        raise RoboError("eval.save_dataset=true: give the dataset's folder (paths.rollouts)")
     chosen = seeds is not None
     seeds = [int(s) for s in seeds] if chosen else [int(ecfg.seed) + i for i in range(int(ecfg.episodes))]
     overlap = set() if chosen else recording_seeds(dataset) & set(seeds)
@@ -119,11 +123,36 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
     try:
         metrics = _run(ckpt, config, env, ecfg, seeds, ablations, dataset, out,
                        {"robot": dataclasses.asdict(robot), "calibration": str(calibration_dir)})
+        if ecfg.save_dataset:
+            metrics["rollouts_saved"] = save_rollouts(sorted((out / PARTS).glob("worker-*")), Path(str(rollouts)), ckpt)
+            shutil.rmtree(out / PARTS)
+            atomic.write_json(out / "metrics.json", metrics)
         atomic.replace_dir(out, final)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     tracking.log_artifacts(final, "eval")
     return {k: v for k, v in metrics.items() if k != "policy"}
+
+
+def save_rollouts(parts: list[Path], dst: Path, checkpoint: Path) -> int:
+    """The workers' rollout datasets, one after the other, as one dataset at `dst` (swapped in whole);
+    its meta/robo_edit.json names the checkpoint they came from."""
+    from robo.dataset.reader import DatasetMeta
+    from robo.edit import RECORD, build
+    from robo.lock import writer_lock
+
+    metas = [m for m in (DatasetMeta(p) for p in parts) if m.total_episodes]
+    plan = build.Plan(metas, [(s, e) for s, m in enumerate(metas) for e in m.episodes])
+    with writer_lock(dst, "dataset"):
+        atomic.clean_siblings(dst, "tmp")
+        tmp = atomic.sibling(dst, "tmp")
+        try:
+            build.build(plan, tmp)
+            atomic.write_json(tmp / RECORD, {"rollouts_of": str(checkpoint), "episodes": len(plan.picks)})
+            atomic.replace_dir(tmp, dst)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return len(plan.picks)
 
 
 def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: list[int], ablations: list[str],
@@ -161,7 +190,9 @@ def _run(ckpt: Path, config: dict, env: TaskConfig, ecfg: EvalConfig, seeds: lis
     # Spawned workers: each gets its own GL context and torch threads (fork would share them).
     with progress() as bar, ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         task_id = bar.add_task(f"eval {ckpt.name}", total=workers)
-        for part in pool.map(worker, [{**base, "jobs": j} for j in jobs]):
+        parts = [str(out / PARTS / f"worker-{w}") if ecfg.save_dataset else None for w in range(workers)]
+        args = [{**base, "jobs": j, "save_dataset": p} for j, p in zip(jobs, parts, strict=True)]
+        for part in pool.map(worker, args):
             results.extend(part)
             bar.advance(task_id)
     results.sort(key=lambda r: (r["ablation"] or "", r["seed"]))

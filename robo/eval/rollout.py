@@ -101,12 +101,14 @@ def through_codec(codec: dict[str, Any] | None, fps: int):
 
 def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[float], *,
                 video: Path | None = None, phrasings: list[str] | None = None,
-                ablation: str | None = None, camera_codec: dict[str, Any] | None = None) -> dict[str, Any]:
+                ablation: str | None = None, camera_codec: dict[str, Any] | None = None,
+                writer: Any = None) -> dict[str, Any]:
     """One episode of closed-loop control through the robot interface record and deploy use
     (sim: the servo bus, its tick quantisation and calibrated limits), chunks executed
     receding-horizon; its figures and the hand path. `latencies` is the list timed_chunks() fills.
     `ablation` (blank | swap) replaces the instruction as `ablate` says; `camera_codec` (a recording's
-    codec settings) passes the policy's camera frames through that codec first."""
+    codec settings) passes the policy's camera frames through that codec first. `writer` (a
+    DatasetWriter) gets every frame as record's would, observations as recorded (not the codec's)."""
     import torch
 
     from robo.policy.base import observation_to_batch
@@ -137,7 +139,10 @@ def run_episode(robot: Any, policy: Any, seed: int, task: str, latencies: list[f
         if video is not None:
             frames.append(env.render())
         action = policy.select_action(observation_to_batch(seen(obs), task=task), generator)
-        robot.send_action(action[0].cpu().numpy())
+        t = env.sim_time
+        sent = robot.send_action(action[0].cpu().numpy())
+        if writer is not None:
+            writer.add_frame({**obs, "action": sent}, task=task, timestamp=t)
         obs, info = robot.get_observation(), robot.last_info
         total += float(info.get("is_success", False))
         steps += 1
@@ -209,6 +214,7 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
                          guidance_scale=args.get("guidance_scale"))
     startup.ready()
     latencies = timed_chunks(policy)
+    writer = _rollout_writer(args, env)
     out = []
     for job in args["jobs"]:
         video = job.get("video")
@@ -216,10 +222,36 @@ def worker(args: dict[str, Any]) -> list[dict[str, Any]]:
         phrasings = args["phrasings"].get(f"heldout.{family}", args["phrasings"][job["phrasing"]])
         record = run_episode(robot, policy, job["seed"], args["task"], latencies,
                              video=Path(video) if video else None, phrasings=phrasings,
-                             ablation=job.get("ablation"), camera_codec=args.get("camera_codec"))
+                             ablation=job.get("ablation"), camera_codec=args.get("camera_codec"), writer=writer)
         out.append({**record, "phrasing": job["phrasing"], **({"family": family} if family else {}),
                     "ablation": job.get("ablation"),
                     "execution": policy.execution(), "inputs": policy.inputs()})
+        if writer is not None:
+            writer.save_episode(rollout_metadata(out[-1], args["checkpoint"]))
+    if writer is not None:
+        writer.close()
     robot.disconnect()
     env.close()
     return out
+
+
+def _rollout_writer(args: dict[str, Any], env: Any) -> Any:
+    """This worker's dataset of its rollouts (eval.save_dataset), or None."""
+    if not args.get("save_dataset"):
+        return None
+    from robo.dataset.writer import DatasetWriter
+
+    codec = args.get("camera_codec") or {"codec": "h264", "crf": 30, "gop": 2}
+    return DatasetWriter.create(args["save_dataset"], fps=env.fps, features=env.features, robot_type=env.robot_type,
+                                video_codec=codec["codec"], crf=codec["crf"], gop=codec["gop"])
+
+
+def rollout_metadata(record: dict[str, Any], checkpoint: str) -> dict[str, Any]:
+    """What a rollout's episode metadata says of it: the outcome, the instruction, the policy."""
+    keys = ("seed", "success", "failure_mode", "collision", "instruction", "instructed", "realised", "followed",
+            "wrong_object", "phrasing", "family", "ablation", "length", "return")
+    meta = {k: record[k] for k in keys if record.get(k) is not None}
+    meta["checkpoint"] = checkpoint
+    import json
+
+    return json.loads(json.dumps(meta, default=lambda v: v.item() if hasattr(v, "item") else str(v)))

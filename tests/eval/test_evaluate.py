@@ -30,14 +30,52 @@ def trained(tmp_path_factory):
     set_quiet(False)
 
 
-def evaluate(tmp, cfg, out, **options):
+def evaluate(tmp, cfg, out, rollouts=None, **options):
     from robo.config import typed
     from robo.eval.evaluate import evaluate
 
     ecfg = preset("eval", **{"episodes": 2, "workers": 1, "videos": 1, "overlay_demos": 2, "ablations": [],
                              **options})
     return evaluate(tmp / "ckpt", typed(cfg.env), typed(cfg.robot), ecfg, dataset=tmp / "dataset",
-                    calibration_dir=tmp / "cal", out=out)
+                    calibration_dir=tmp / "cal", out=out, rollouts=rollouts)
+
+
+def test_eval_saves_its_rollouts_as_a_dataset_robo_edit_can_curate(trained):
+    import dataclasses
+
+    from robo.config import preset as node
+    from robo.dataset.reader import DatasetMeta, load_columns
+    from robo.dataset.validate import validate_dataset
+    from robo.edit import edit
+
+    tmp, cfg = trained
+    evaluate(tmp, cfg, tmp / "saved", rollouts=tmp / "rollouts", save_dataset=True, workers=2, episodes=3, videos=0)
+    episodes = [json.loads(line) for line in (tmp / "saved" / "episodes.jsonl").read_text().splitlines()]
+    assert json.loads((tmp / "saved" / "metrics.json").read_text())["rollouts_saved"] == 3
+    assert not (tmp / "saved" / "rollout-parts").exists()
+    meta = DatasetMeta(tmp / "rollouts")
+    report = validate_dataset(tmp / "rollouts")
+    assert report["ok"], report["errors"][:3]
+    by_seed = {e["seed"]: e for e in episodes}
+    saved = [meta.episode_metadata(k) for k in range(meta.total_episodes)]
+    assert sorted(m["seed"] for m in saved) == sorted(by_seed)  # both workers' episodes, each once
+    for k, m in enumerate(saved):
+        e = by_seed[m["seed"]]
+        assert (m["success"], m.get("failure_mode"), m["length"]) == (e["success"], e["failure_mode"], e["length"])
+        assert meta.episodes[k]["length"] == e["length"] and meta.episodes[k]["tasks"] == [e["instruction"]]
+        assert m["checkpoint"] == str(tmp / "ckpt")
+    cols = load_columns(meta, ["action", "episode_index"])
+    assert cols["action"].shape == (sum(e["length"] for e in episodes), 2)
+    from robo.view import view
+
+    page = view(tmp / "rollouts", tmp / "rollouts.html").read_text()  # robo view shows each rollout's outcome
+    assert page.count("success: ") == 3 and f"checkpoint: {tmp / 'ckpt'}" in page
+    failed = sum(not e["success"] for e in episodes)
+    assert page.count("failure_mode: ") == failed
+    if failed:  # the DAgger loop's first step: the failures, to inspect and relabel
+        ops = dataclasses.replace(node("edit", inputs=[str(tmp / "rollouts")]),
+                                  keep={"where": {"metadata.success": False}})
+        assert edit(ops, output=tmp / "failures")["episodes_out"] == failed
 
 
 def test_eval_writes_metrics_episodes_rollouts_and_overlay(trained):
