@@ -13,7 +13,7 @@ paths:
   training: reports/train/diffusion
   evaluations: reports/eval
   evaluation: reports/eval/diffusion
-  rollouts: data/rollouts/diffusion
+  rollouts: reports/eval/diffusion/rollouts/dataset
   report: reports/report
   deployments: reports/deploy
   deployment: reports/deploy/diffusion

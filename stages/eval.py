@@ -15,7 +15,7 @@ stage = Stage(
     name="eval",
     help="Evaluate a checkpoint in MuJoCo: success (95% CI), collisions, latency, rollouts.",
     params=["eval", "env", "robot"],
-    outputs=["evaluation", "rollouts"],
+    outputs=["evaluation"],
     inputs=["checkpoint", "dataset", "calibration"],
     config=EvalConfig,
 )

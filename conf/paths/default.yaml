@@ -15,7 +15,7 @@ trainings: ${paths.reports}/train
 training: ${paths.trainings}/${policy.name}   # the training's metrics.json and loss.tsv (small, git-tracked)
 evaluations: ${paths.reports}/eval
 evaluation: ${paths.evaluations}/${policy.name}
-rollouts: ${paths.root}/rollouts/${policy.name}   # eval.save_dataset=true: the rollouts as a dataset
+rollouts: ${paths.evaluation}/rollouts/dataset   # eval.save_dataset=true: the rollouts as a dataset (DVC-tracked with rollouts/)
 report: ${paths.reports}/report
 deployments: ${paths.reports}/deploy
 deployment: ${paths.deployments}/${policy.name}

@@ -13,7 +13,7 @@ paths:
   training: pipelines/aloha/reports/train/diffusion
   evaluations: pipelines/aloha/reports/eval
   evaluation: pipelines/aloha/reports/eval/diffusion
-  rollouts: pipelines/aloha/data/rollouts/diffusion
+  rollouts: pipelines/aloha/reports/eval/diffusion/rollouts/dataset
   report: pipelines/aloha/reports/report
   deployments: pipelines/aloha/reports/deploy
   deployment: pipelines/aloha/reports/deploy/diffusion

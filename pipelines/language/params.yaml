@@ -13,7 +13,7 @@ paths:
   training: pipelines/language/reports/train/diffusion
   evaluations: pipelines/language/reports/eval
   evaluation: pipelines/language/reports/eval/diffusion
-  rollouts: pipelines/language/data/rollouts/diffusion
+  rollouts: pipelines/language/reports/eval/diffusion/rollouts/dataset
   report: pipelines/language/reports/report
   deployments: pipelines/language/reports/deploy
   deployment: pipelines/language/reports/deploy/diffusion

@@ -127,6 +127,7 @@ stages:
       - ../../robo/secrets.py
       - ../../robo/faults.py
       - ../../robo/dataset
+      - ../../robo/edit
       - ../../robo/env
       - ../../robo/eval
       - ../../robo/policy

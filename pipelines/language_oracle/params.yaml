@@ -13,7 +13,7 @@ paths:
   training: pipelines/language_oracle/reports/train/diffusion
   evaluations: pipelines/language_oracle/reports/eval
   evaluation: pipelines/language_oracle/reports/eval/diffusion
-  rollouts: pipelines/language_oracle/data/rollouts/diffusion
+  rollouts: pipelines/language_oracle/reports/eval/diffusion/rollouts/dataset
   report: pipelines/language_oracle/reports/report
   deployments: pipelines/language_oracle/reports/deploy
   deployment: pipelines/language_oracle/reports/deploy/diffusion

@@ -13,7 +13,7 @@ paths:
   training: pipelines/metaworld/reports/train/diffusion
   evaluations: pipelines/metaworld/reports/eval
   evaluation: pipelines/metaworld/reports/eval/diffusion
-  rollouts: pipelines/metaworld/data/rollouts/diffusion
+  rollouts: pipelines/metaworld/reports/eval/diffusion/rollouts/dataset
   report: pipelines/metaworld/reports/report
   deployments: pipelines/metaworld/reports/deploy
   deployment: pipelines/metaworld/reports/deploy/diffusion

@@ -13,7 +13,7 @@ paths:
   training: pipelines/pick_place/reports/train/diffusion
   evaluations: pipelines/pick_place/reports/eval
   evaluation: pipelines/pick_place/reports/eval/diffusion
-  rollouts: pipelines/pick_place/data/rollouts/diffusion
+  rollouts: pipelines/pick_place/reports/eval/diffusion/rollouts/dataset
   report: pipelines/pick_place/reports/report
   deployments: pipelines/pick_place/reports/deploy
   deployment: pipelines/pick_place/reports/deploy/diffusion

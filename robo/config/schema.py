@@ -92,7 +92,8 @@ class PathsConfig(Schema):
     training: str = param("train writes the metrics JSON and loss curve TSV of this run here (git-tracked)")
     evaluations: str = param("eval writes one folder per policy below this")
     evaluation: str = param("eval writes metrics, episodes and rollouts of this run here")
-    rollouts: str = param("eval.save_dataset=true writes the evaluation episodes here as a LeRobot dataset")
+    rollouts: str = param("eval.save_dataset=true writes the evaluation episodes here as a LeRobot dataset (inside "
+                          "paths.evaluation: swapped in with it, and DVC tracks it with rollouts/)")
     report: str = param("report writes its table, metrics JSON and bar chart here")
     deployments: str = param("deploy bench writes one folder per policy below this")
     deployment: str = param("deploy bench writes its latency metrics and plot of this run here")

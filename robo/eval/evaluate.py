@@ -124,7 +124,10 @@ def evaluate(checkpoint: str | Path, env: TaskConfig, robot: RobotConfig, option
         metrics = _run(ckpt, config, env, ecfg, seeds, ablations, dataset, out,
                        {"robot": dataclasses.asdict(robot), "calibration": str(calibration_dir)})
         if ecfg.save_dataset:
-            metrics["rollouts_saved"] = save_rollouts(sorted((out / PARTS).glob("worker-*")), Path(str(rollouts)), ckpt)
+            target = Path(str(rollouts))
+            if target.resolve().is_relative_to(final.resolve()):  # inside the evaluation: goes with its swap
+                target = out / target.resolve().relative_to(final.resolve())
+            metrics["rollouts_saved"] = save_rollouts(sorted((out / PARTS).glob("worker-*")), target, ckpt)
             shutil.rmtree(out / PARTS)
             atomic.write_json(out / "metrics.json", metrics)
         atomic.replace_dir(out, final)

@@ -44,14 +44,17 @@ def project(tmp_path):
     return root, base
 
 
+ENDLESS = 1_000_000  # episodes a recording cannot finish before the test's signal, however loaded the machine
+
+
 def test_an_interrupted_overwrite_keeps_the_old_dataset_and_a_finished_one_replaces_it(project):
     root, base = project
     raw = root / "data" / "raw"
     before = digest(raw)
-    proc = subprocess.Popen(robo_cmd("record", *base, "record.overwrite=true", "record.episodes=200"), cwd=root,
+    proc = subprocess.Popen(robo_cmd("record", *base, "record.overwrite=true", f"record.episodes={ENDLESS}"), cwd=root,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     replacement = raw.with_name(f".raw.record-{proc.pid}")
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300
     while not (replacement / "meta" / "episodes").exists() and time.monotonic() < deadline:
         time.sleep(0.2)  # its first episode saved, beside the old dataset
     assert digest(raw) == before
@@ -60,10 +63,10 @@ def test_an_interrupted_overwrite_keeps_the_old_dataset_and_a_finished_one_repla
     assert "kept as it was" in out, out
     assert digest(raw) == before and not replacement.exists()
     # a kill leaves its replacement: the next overwrite removes it, then swaps its own in
-    proc = subprocess.Popen(robo_cmd("record", *base, "record.overwrite=true", "record.episodes=200"), cwd=root,
+    proc = subprocess.Popen(robo_cmd("record", *base, "record.overwrite=true", f"record.episodes={ENDLESS}"), cwd=root,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     killed = raw.with_name(f".raw.record-{proc.pid}")
-    while not (killed / "meta" / "episodes").exists() and time.monotonic() < deadline + 120:
+    while not (killed / "meta" / "episodes").exists() and time.monotonic() < deadline + 300:
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
     proc.wait()

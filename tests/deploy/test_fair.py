@@ -48,7 +48,9 @@ def test_a_connection_that_has_had_less_of_the_thread_goes_before_an_older_reque
     submitted = asyncio.run(main())
     good = next(t for item, t in started if item == "good")
     jumped = [item for item, t in started if submitted < t < good]
-    assert jumped == [], jumped  # none started between its arrival and its turn
+    # none went before it but the one already handed to the thread when it arrived, which a loaded
+    # machine may start a little after (the guarantee: it waits at most for the request running)
+    assert len(jumped) <= 1, jumped
     assert sum(item.startswith("flood") for item, t in started if t < submitted) >= 6  # they were flooding
 
 

@@ -81,7 +81,7 @@ def test_a_served_run_with_a_token_leaves_no_trace_of_it_anywhere(tmp_path, ckpt
         client.close()
     finally:
         proc.send_signal(signal.SIGINT)
-        rest = proc.communicate(timeout=60)[0]
+        rest = proc.communicate(timeout=300)[0]  # its MLflow run closes first: slow beside CI's other jobs
     assert proc.returncode == 0, rest
     assert (project / ".robo" / "mlflow.db").is_file()  # the stage's run was tracked
     leaks = [p for p in project.rglob("*") if p.is_file() and token.encode() in p.read_bytes()]

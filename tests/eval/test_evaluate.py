@@ -72,6 +72,10 @@ def test_eval_saves_its_rollouts_as_a_dataset_robo_edit_can_curate(trained):
     assert page.count("success: ") == 3 and f"checkpoint: {tmp / 'ckpt'}" in page
     failed = sum(not e["success"] for e in episodes)
     assert page.count("failure_mode: ") == failed
+    # the default place, paths.rollouts = <evaluation>/rollouts/dataset, is swapped in with the evaluation
+    evaluate(tmp, cfg, tmp / "inside", rollouts=tmp / "inside" / "rollouts" / "dataset", save_dataset=True, videos=1)
+    assert DatasetMeta(tmp / "inside" / "rollouts" / "dataset").total_episodes == 2
+    assert len(list((tmp / "inside" / "rollouts").glob("*.mp4"))) == 1
     if failed:  # the DAgger loop's first step: the failures, to inspect and relabel
         ops = dataclasses.replace(node("edit", inputs=[str(tmp / "rollouts")]),
                                   keep={"where": {"metadata.success": False}})
