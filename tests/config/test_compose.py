@@ -21,7 +21,8 @@ from stages import stages
 def test_help_lists_every_stage(project: Path) -> None:
     out = robo("--help", cwd=project)
     assert out.returncode == 0
-    names = ["annotate", "calibrate", "deploy", "edit", "eval", "import", "record", "report", "stats", "train", "validate"]
+    names = ["annotate", "calibrate", "deploy", "edit", "eval", "import", "record", "report", "stats", "train",
+             "validate"]
     for name in names:
         assert f"\n  {name} " in out.stdout, name
     assert list(stages()) == names  # found in stages/, no list to keep

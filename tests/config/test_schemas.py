@@ -66,8 +66,8 @@ def test_a_yaml_that_leaves_a_field_out_fails_naming_it(tmp_path):
 
 
 def test_each_stage_schema_is_its_own_node():
-    assert set(stage_schemas()) == {"annotate", "calibrate", "deploy", "edit", "eval", "import", "record", "report", "stats",
-                                    "train", "validate"}
+    assert set(stage_schemas()) == {"annotate", "calibrate", "deploy", "edit", "eval", "import", "record", "report",
+                                    "stats", "train", "validate"}
     assert set(KINDS) == {"env", "robot", "teleop", "policy"}
 
 
