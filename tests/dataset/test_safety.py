@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from robo_testing import config, copy_project, robo_cmd, run_stage
+from robo_testing import config, copy_project, robo_cmd, run_stage, sigint_default
 
 from robo import atomic
 from robo.dataset import layout
@@ -52,7 +52,8 @@ def test_an_interrupted_overwrite_keeps_the_old_dataset_and_a_finished_one_repla
     raw = root / "data" / "raw"
     before = digest(raw)
     proc = subprocess.Popen(robo_cmd("record", *base, "record.overwrite=true", f"record.episodes={ENDLESS}"), cwd=root,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=sigint_default)  # Ctrl-C means Ctrl-C even under a background job
     replacement = raw.with_name(f".raw.record-{proc.pid}")
     deadline = time.monotonic() + 300
     while not (replacement / "meta" / "episodes").exists() and time.monotonic() < deadline:

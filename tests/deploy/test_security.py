@@ -16,7 +16,7 @@ import urllib.request
 import numpy as np
 import pytest
 from deploy_helpers import Running, certificates
-from robo_testing import copy_project, robo, robo_cmd
+from robo_testing import copy_project, robo, robo_cmd, sigint_default
 
 from robo.deploy import protocol
 from robo.deploy.client import PolicyClient, ServerError
@@ -66,7 +66,7 @@ def test_a_served_run_with_a_token_leaves_no_trace_of_it_anywhere(tmp_path, ckpt
     env.pop("ROBO_PROJECT", None)
     proc = subprocess.Popen(robo_cmd("deploy", "serve", f"paths.checkpoint={checkpoint}", "deploy.host=0.0.0.0",
                                      "deploy.port=0"), cwd=project, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=sigint_default)
     try:
         port = None
         for line in proc.stdout:
@@ -81,7 +81,7 @@ def test_a_served_run_with_a_token_leaves_no_trace_of_it_anywhere(tmp_path, ckpt
         client.close()
     finally:
         proc.send_signal(signal.SIGINT)
-        rest = proc.communicate(timeout=300)[0]  # its MLflow run closes first: slow beside CI's other jobs
+        rest = proc.communicate(timeout=60)[0]
     assert proc.returncode == 0, rest
     assert (project / ".robo" / "mlflow.db").is_file()  # the stage's run was tracked
     leaks = [p for p in project.rglob("*") if p.is_file() and token.encode() in p.read_bytes()]
