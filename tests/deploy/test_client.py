@@ -195,8 +195,10 @@ def test_ctrl_c_holds_the_robot_then_closes_the_sockets(ckpt, robot_cfg, tmp_pat
 
     _, cal = robot_cfg
     with cli_server(ckpt["diffusion"], tmp_path) as (project, port):
+        # an episode that cannot end (no success, no collision, 60 s) before the signal arrives
+        endless = ["env.episode_seconds=60", "env.goal_tolerance=1e-6", "env.terminate_on_collision=false"]
         client = subprocess.Popen(robo_cmd("deploy", "run", f"deploy.port={port}", "deploy.episodes=1",
-                                           f"paths.calibration={cal}", "deploy.episode_seconds=60",
+                                           f"paths.calibration={cal}", "deploy.episode_seconds=60", *endless,
                                            "tracking.enabled=false"), cwd=project,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                   preexec_fn=sigint_default)
